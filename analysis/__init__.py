@@ -1,0 +1,1 @@
+"""Post-processing shared by every engine: observables, reduced units, figures."""

@@ -1,0 +1,80 @@
+"""Figures of a results.json: simulation points with error bars over the theory curves."""
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from granbrown import theory  # noqa: E402
+from granbrown.parameters import Parameters  # noqa: E402
+
+#: series key → (y label, theory function of (t*, p, θ0) or None, log y)
+PANELS = {
+    "temperature_ratio": (r"$T(t)/T_g(t)$", theory.temperature_ratio, False),
+    "msd_reduced": (r"$l^{*2}(t^*)$", theory.msd_reduced, True),
+    "fourth_moment": (r"$d\langle v^4\rangle/((d+2)\langle v^2\rangle^2)$", None, False),
+}
+
+
+def _label(params, varying):
+    names = {"alpha": r"$\alpha$", "alpha_g": r"$\alpha_g$", "mass_ratio": r"$\Delta$",
+             "dimension": "d", "size_ratio": r"$\sigma/\sigma_g$", "solid_fraction": r"$\phi$"}
+    return ", ".join(f"{names[k]}={params[k]:g}" for k in varying) or "scene"
+
+
+def _varying(points):
+    keys = points[0]["parameters"].keys()
+    return [k for k in keys if len({pt["parameters"][k] for pt in points}) > 1]
+
+
+def series_figure(results, key, out_dir):
+    """One panel per series key, every sweep point overlaid; returns the PNG path or None."""
+    points = [pt for pt in results["points"] if pt["series"].get(key)]
+    if not points:
+        return None
+    ylabel, curve, logy = PANELS[key]
+    ratio0 = results["scene"]["run"]["initial_temperature_ratio"]
+    varying = _varying(results["points"])
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    for i, pt in enumerate(points):
+        s = pt["series"]
+        xkey = "t_star" if s.get("t_star") else "s"
+        x = np.asarray(s[xkey], dtype=float)
+        y = np.asarray([np.nan if v is None else v for v in s[key]], dtype=float)
+        err = s.get(key + "_stderr")
+        color = f"C{i % 10}"
+        label = _label(pt["parameters"], varying)
+        if err is None:
+            ax.plot(x, y, "-", color=color, label=label)
+        else:
+            ax.errorbar(x, y, yerr=np.asarray(err, dtype=float), fmt="o", ms=3, color=color,
+                        capsize=2, label=label + " (sim.)")
+            if curve is not None and xkey == "t_star":
+                p = Parameters(**pt["parameters"])
+                xs = np.geomspace(x.min(), x.max(), 200)
+                ax.plot(xs, curve(xs, p, ratio0), "-", color=color, lw=1)
+        if key == "temperature_ratio" and pt["theory"].get("temperature_ratio_sonine"):
+            ax.axhline(pt["theory"]["temperature_ratio_sonine"], color=color, ls=":", lw=1)
+        if key == "fourth_moment":
+            ax.axhline(pt["theory"]["gas_fourth_moment"], color=color, ls="--", lw=1)
+    ax.set_xscale("log")
+    if logy:
+        ax.set_yscale("log")
+    ax.set_xlabel(r"$t^*$" if points[0]["series"].get("t_star") else r"$s=\ln(1+\zeta(0)t/2)$")
+    ax.set_ylabel(ylabel)
+    title = results["scene"]["name"] + f" ({results['engine']})"
+    ax.set_title(title + ("\nlines: FP theory; dotted: finite-Δ Sonine plateau"
+                          if key == "temperature_ratio" else ""), fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(out_dir) / f"{key}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def scene_figures(results, out_dir):
+    """Every figure the results support; returns the written paths."""
+    return [p for p in (series_figure(results, k, out_dir) for k in PANELS) if p is not None]

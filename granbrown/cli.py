@@ -1,0 +1,122 @@
+"""The `granbrown` command line: parse, call, print; known errors → exit code 2."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .errors import GranbrownError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit code 2 (argparse's default code too)
+        self.exit(2, f"granbrown: error: {message}\n")
+
+
+def _cmd_scenes(args):
+    from . import scene as sc
+    for name in sc.builtin_names():
+        s = sc.load(name)
+        print(f"{name:24s} {s.engine:7s} {s.description}")
+
+
+def _describe_plan(plan_dict):
+    lines = ["simulated:"]
+    lines += [f"  {k}: {why}" for k, why in plan_dict["reasons"].items()]
+    lines.append("skipped:")
+    lines += [f"  {k}: {why}" for k, why in plan_dict["skipped"].items()]
+    return "\n".join(lines)
+
+
+def _cmd_show(args):
+    from . import plan as pl, scene as sc
+    s = sc.load(args.scene)
+    plan = pl.resolve(s)
+    print(json.dumps(s.to_dict(), indent=1))
+    print(f"{len(s.points())} point(s)")
+    print(_describe_plan(plan.as_dict()))
+
+
+def _cmd_theory(args):
+    from .parameters import Parameters
+    from .theory import summarize
+    p = Parameters(dimension=args.dimension, mass_ratio=args.mass_ratio, alpha=args.alpha,
+                   alpha_g=args.alpha_g, size_ratio=args.size_ratio,
+                   solid_fraction=args.solid_fraction)
+    if args.initial_temperature_ratio <= 0:
+        from .errors import ParameterError
+        raise ParameterError("initial_temperature_ratio", "> 0", args.initial_temperature_ratio)
+    out = summarize(p, t_star=args.t_star, initial_ratio=args.initial_temperature_ratio)
+    out["parameters"] = p.to_dict()
+    if args.json:
+        print(json.dumps(out))
+        return
+    for key, value in out.items():
+        if key not in ("levels", "parameters"):
+            print(f"{key:28s} {value}")
+
+
+def _cmd_run(args):
+    from . import plan as pl, results as rs, scene as sc
+    from .engines import engine_class
+    s = sc.load(args.scene)
+    plan = pl.resolve(s)
+    out = Path(args.out or Path("runs") / s.name)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"scene {s.name!r} ({s.source}), engine {s.engine}, {len(s.points())} point(s) -> {out}")
+    print(_describe_plan(plan.as_dict()))
+    engine = engine_class(s.engine)(s, plan, out, progress=not args.quiet, resume=args.resume)
+    start = time.perf_counter()
+    point_results = engine.run()
+    wall = time.perf_counter() - start
+    results = rs.assemble(s, plan, s.engine, wall, point_results)
+    paths = rs.write(results, out)
+    from analysis.figures import scene_figures
+    paths += scene_figures(results, out)
+    print(f"done in {wall:.2f} s; wrote " + ", ".join(str(p) for p in paths))
+
+
+def build_parser():
+    parser = _Parser(prog="granbrown", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub.add_parser("scenes", help="list the built-in scenes").set_defaults(func=_cmd_scenes)
+    show = sub.add_parser("show", help="print a scene resolved, with its plan")
+    show.add_argument("scene")
+    show.set_defaults(func=_cmd_show)
+    th = sub.add_parser("theory", help="closed-form predictions at one point")
+    th.add_argument("--dimension", type=int, required=True)
+    th.add_argument("--mass-ratio", type=float, required=True)
+    th.add_argument("--alpha", type=float, required=True)
+    th.add_argument("--alpha-g", type=float, required=True)
+    th.add_argument("--size-ratio", type=float, default=1.0)
+    th.add_argument("--solid-fraction", type=float, default=0.0)
+    th.add_argument("--initial-temperature-ratio", type=float, default=1.0)
+    th.add_argument("--t-star", type=float, nargs="+")
+    th.add_argument("--json", action="store_true")
+    th.set_defaults(func=_cmd_theory)
+    run = sub.add_parser("run", help="run a scene (built-in name or TOML path; default: 'default')")
+    run.add_argument("scene", nargs="?", default=None)
+    run.add_argument("--out", help="output folder (default runs/SCENE)")
+    run.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
+    run.add_argument("--quiet", action="store_true", help="no progress bars")
+    run.set_defaults(func=_cmd_run)
+    return parser
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except GranbrownError as err:
+        print(f"granbrown: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("granbrown: interrupted; finished batches are saved (rerun with --resume)", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

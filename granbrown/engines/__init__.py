@@ -1,0 +1,25 @@
+"""Engine registry: the scene's `engine` string names a class, imported only when used."""
+from importlib import import_module
+
+from ..errors import SceneError
+
+_REGISTRY = {
+    "theory": "granbrown.engines.theory_engine:TheoryEngine",
+}
+
+
+def register(name: str, target: str) -> None:
+    """Register an engine class given as 'module:Class'."""
+    _REGISTRY[name] = target
+
+
+def engine_names():
+    return sorted(_REGISTRY)
+
+
+def engine_class(name: str):
+    try:
+        module, cls = _REGISTRY[name].split(":")
+    except KeyError:
+        raise SceneError(f"engine must be one of {', '.join(engine_names())}; got {name!r}") from None
+    return getattr(import_module(module), cls)

@@ -1,0 +1,47 @@
+"""The interface every engine shares."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class PointResult:
+    """What an engine returns for one sweep point (schema of results.json `points`)."""
+    parameters: dict
+    theory: dict
+    series: dict = field(default_factory=dict)
+    scalars: dict = field(default_factory=dict)
+    counters: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)   # engine-specific arrays (e.g. histogram edges)
+
+    def as_dict(self):
+        out = {"parameters": self.parameters, "theory": self.theory, "series": self.series,
+               "scalars": self.scalars, "counters": self.counters}
+        out.update(self.extra)
+        return out
+
+
+class Engine:
+    """Subclasses set `name`, `option_schema` and implement `run_point`."""
+    name = "base"
+    statistical = False
+    #: the engine's own [table] keys → (default, validator)
+    option_schema: dict = {}
+
+    @classmethod
+    def validate_scene(cls, scene) -> None:
+        """Cross-checks beyond the per-key validators (raise SceneError)."""
+
+    @classmethod
+    def amend_plan(cls, scene, p, point_plan) -> None:
+        """Add the engine's own simulated/skipped entries for one point."""
+
+    def __init__(self, scene, plan, out_dir, progress=True, resume=False):
+        self.scene, self.plan, self.out_dir = scene, plan, out_dir
+        self.progress, self.resume = progress, resume
+
+    def run(self):
+        return [self.run_point(i, p, self.plan.points[i]) for i, p in enumerate(self.scene.points())]
+
+    def run_point(self, index, p, point_plan) -> PointResult:
+        raise NotImplementedError

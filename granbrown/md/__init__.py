@@ -1,0 +1,1 @@
+"""Molecular dynamics with LAMMPS (GRANULAR package) through the `lammps` Python module."""

@@ -1,0 +1,109 @@
+"""The plan: which physical effects and which work a scene turns on, and why.
+
+Engines read the plan; they do not re-decide it. Every effect is either simulated (with
+the reason it is needed) or skipped (with the reason it is not).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .theory import enskog_chi, epsilon, sonine_a2
+
+#: work an observable needs (engines skip what no observable asks for)
+WORK_FOR = {
+    "temperature_ratio": ("tracer_temperature",),
+    "fourth_moment": ("tracer_temperature", "fourth_moment"),
+    "velocity_distribution": ("tracer_temperature", "velocity_histogram"),
+    "msd": ("positions",),
+    "diffusion": ("positions", "diffusion_fit"),
+}
+WORK_ITEMS = ("tracer_temperature", "fourth_moment", "velocity_histogram", "positions", "diffusion_fit")
+
+
+@dataclass
+class PointPlan:
+    simulated: dict = field(default_factory=dict)   # effect -> why it is on
+    skipped: dict = field(default_factory=dict)     # effect -> why it is off
+
+    def on(self, effect, why):
+        self.simulated[effect] = why
+
+    def off(self, effect, why):
+        self.skipped[effect] = why
+
+    def __contains__(self, effect):
+        return effect in self.simulated
+
+    def as_dict(self):
+        return {"simulated": list(self.simulated), "reasons": dict(self.simulated),
+                "skipped": dict(self.skipped)}
+
+
+@dataclass
+class Plan:
+    points: list            # one PointPlan per sweep point, in Scene.points() order
+
+    def as_dict(self):
+        """Scene-level summary: simulated if any point simulates it, else skipped."""
+        simulated, reasons, skipped = [], {}, {}
+        for pp in self.points:
+            for effect, why in pp.simulated.items():
+                if effect not in simulated:
+                    simulated.append(effect)
+                    reasons[effect] = why
+        for pp in self.points:
+            for effect, why in pp.skipped.items():
+                if effect not in simulated and effect not in skipped:
+                    skipped[effect] = why
+        return {"simulated": simulated, "reasons": reasons, "skipped": skipped,
+                "points": [pp.as_dict() for pp in self.points]}
+
+
+def physics_plan(p, scene) -> PointPlan:
+    """The physical effects present at one parameter point, and the work the observables need."""
+    pp = PointPlan()
+    if p.alpha_g < 1:
+        pp.on("gas_cooling", f"alpha_g = {p.alpha_g:g} < 1: the gas cools by Haff's law")
+    else:
+        pp.off("gas_cooling", "alpha_g = 1: elastic gas, T_g constant")
+    a2 = sonine_a2(p.alpha_g, p.dimension)
+    if a2 != 0:
+        pp.on("sonine_gas", f"a2 = {a2:.6g}: gas partners from the first-Sonine HCS")
+    else:
+        pp.off("sonine_gas", f"a2 = 0 at alpha_g = {p.alpha_g:g}: the HCS is Maxwellian")
+    if p.alpha < 1:
+        pp.on("tracer_dissipation", f"alpha = {p.alpha:g} < 1: tracer-gas collisions are inelastic")
+    else:
+        pp.off("tracer_dissipation", "alpha = 1: tracer-gas collisions are elastic")
+    if p.solid_fraction > 0:
+        chi = enskog_chi(p.solid_fraction, p.dimension)
+        pp.on("finite_density", f"solid_fraction = {p.solid_fraction:g}: Enskog factor chi = {chi:.6g}")
+    else:
+        pp.off("finite_density", "solid_fraction = 0: dilute (Boltzmann) limit, chi = 1")
+    eps = epsilon(p)
+    if eps < 1:
+        pp.on("reduced_units", f"epsilon = {eps:.6g} < 1: results against t* in FP units")
+    else:
+        pp.off("reduced_units", f"epsilon = {eps:.6g} >= 1: no FP units, results against log time s")
+    needed = {}
+    for q in scene.observe:
+        for item in WORK_FOR[q]:
+            needed.setdefault(item, q)
+    for item in WORK_ITEMS:
+        if item in needed:
+            pp.on(item, f"observable {needed[item]!r} needs it")
+        else:
+            pp.off(item, "no observable asked for needs it")
+    return pp
+
+
+def resolve(scene) -> Plan:
+    """Physics plan per point, then the engine's own entries."""
+    from .engines import engine_class
+    cls = engine_class(scene.engine)
+    plans = []
+    for p in scene.points():
+        pp = physics_plan(p, scene)
+        cls.amend_plan(scene, p, pp)
+        plans.append(pp)
+    return Plan(points=plans)

@@ -1,0 +1,211 @@
+"""Scenes: a declared study in TOML, validated into a frozen :class:`Scene`.
+
+A scene names an engine, the system parameters (a list value makes a sweep), the run
+settings, the observables wanted, and a table of options for its engine ([dsmc], [md]).
+"""
+from __future__ import annotations
+
+import difflib
+import itertools
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ParameterError, SceneError
+from .parameters import Parameters, check_range
+
+OBSERVABLES = ("temperature_ratio", "msd", "fourth_moment", "velocity_distribution", "diffusion")
+SYSTEM_KEYS = {"dimension": None, "mass_ratio": None, "alpha": None, "alpha_g": None,
+               "size_ratio": 1.0, "solid_fraction": 0.0}
+TOP_KEYS = ("name", "engine", "description", "system", "run", "observe")
+
+
+def _int(name, value, low):
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ParameterError(name, f"an integer >= {low}", value)
+    return value
+
+
+def _choice(name, value, options):
+    if value not in options:
+        raise ParameterError(name, "one of " + ", ".join(map(repr, options)), value)
+    return value
+
+
+def _positive(name, value):
+    return check_range(name, value, 0.0, None, low_open=True)
+
+
+#: [run] keys → (default, validator)
+RUN_KEYS = {
+    "seed": (1, lambda v: _int("run.seed", v, 0)),
+    "trajectories": (10000, lambda v: _int("run.trajectories", v, 1)),
+    "t_star_max": (None, lambda v: _positive("run.t_star_max", v)),
+    "s_max": (None, lambda v: _positive("run.s_max", v)),
+    "t_star_min": (None, lambda v: _positive("run.t_star_min", v)),
+    "samples": (40, lambda v: _int("run.samples", v, 2)),
+    "spacing": ("log", lambda v: _choice("run.spacing", v, ("log", "linear"))),
+    "initial_temperature_ratio": (1.0, lambda v: _positive("run.initial_temperature_ratio", v)),
+    "initial_distribution": ("maxwellian",
+                             lambda v: _choice("run.initial_distribution", v, ("maxwellian", "uniform"))),
+}
+
+
+def unknown_key_error(where, key, valid):
+    near = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.5)
+    hint = f"; did you mean {near[0]!r}?" if near else f"; valid keys: {', '.join(sorted(valid))}"
+    return SceneError(f"unknown key {key!r} in {where}{hint}")
+
+
+def validate_table(where, table, schema):
+    """Fill defaults and validate a TOML table against {key: (default, validator)}."""
+    if not isinstance(table, dict):
+        raise SceneError(f"[{where}] must be a table")
+    for key in table:
+        if key not in schema:
+            raise unknown_key_error(f"[{where}]", key, schema)
+    out = {}
+    for key, (default, check) in schema.items():
+        value = table.get(key, default)
+        out[key] = None if value is None else check(value)
+    return out
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str
+    engine: str
+    description: str
+    system: dict
+    run: dict
+    observe: tuple
+    options: dict = field(default_factory=dict)   # the engine's own table, validated
+    source: str = ""
+
+    def points(self) -> list[Parameters]:
+        """One Parameters per sweep point (Cartesian product of list values)."""
+        keys = list(SYSTEM_KEYS)
+        values = [v if isinstance(v, list) else [v] for v in (self.system[k] for k in keys)]
+        return [Parameters(**dict(zip(keys, combo))) for combo in itertools.product(*values)]
+
+    def wants(self, quantity: str) -> bool:
+        return quantity in self.observe
+
+    def output_grid(self, p: Parameters) -> dict:
+        """Output times: {'t_star': array or None, 's': array or None} for this point."""
+        from .theory import epsilon, log_time_from_t_star, t_star_from_log_time
+        n, spacing = self.run["samples"], self.run["spacing"]
+        eps = epsilon(p)
+        if self.run["t_star_max"] is not None:
+            if eps >= 1:
+                raise SceneError(f"scene {self.name!r}: run.t_star_max needs epsilon < 1, but "
+                                 f"epsilon = {eps:.6g} at {p.to_dict()}; set run.s_max instead")
+            top = self.run["t_star_max"]
+            low = self.run["t_star_min"] or top * 1e-3
+            t_star = np.geomspace(low, top, n) if spacing == "log" else np.linspace(top / n, top, n)
+            s = log_time_from_t_star(t_star, p) if eps > 0 else None
+            return {"t_star": t_star, "s": s}
+        top = self.run["s_max"]
+        low = (self.run["t_star_min"] or top * 1e-3)
+        s = np.geomspace(low, top, n) if spacing == "log" else np.linspace(top / n, top, n)
+        t_star = t_star_from_log_time(s, p) if 0 < eps < 1 else None
+        return {"t_star": t_star, "s": s}
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "engine": self.engine, "description": self.description,
+                "system": self.system, "run": self.run, "observe": {"quantities": list(self.observe)},
+                self.engine: self.options, "source": self.source}
+
+
+def _validate_system(table):
+    if not isinstance(table, dict):
+        raise SceneError("[system] must be a table")
+    for key in table:
+        if key not in SYSTEM_KEYS:
+            raise unknown_key_error("[system]", key, SYSTEM_KEYS)
+    out = {}
+    for key, default in SYSTEM_KEYS.items():
+        if key not in table and default is None:
+            raise SceneError(f"[system] needs {key!r}")
+        value = table.get(key, default)
+        if isinstance(value, list) and not value:
+            raise SceneError(f"[system] {key} is an empty list")
+        out[key] = value
+    return out
+
+
+def from_dict(data: dict, source: str = "") -> Scene:
+    from .engines import engine_class, engine_names
+    if not isinstance(data, dict):
+        raise SceneError("a scene must be a TOML table")
+    engine = data.get("engine", "theory")
+    if engine not in engine_names():
+        raise SceneError(f"engine must be one of {', '.join(engine_names())}; got {engine!r}")
+    valid_top = set(TOP_KEYS) | {engine}
+    for key in data:
+        if key not in valid_top:
+            if key in engine_names():
+                raise SceneError(f"table [{key}] is for engine {key!r}, but this scene runs engine {engine!r}")
+            raise unknown_key_error("the scene", key, valid_top)
+    name = data.get("name")
+    if not isinstance(name, str) or not name:
+        raise SceneError("a scene needs a non-empty string 'name'")
+    observe = data.get("observe", {"quantities": ["temperature_ratio"]})
+    if not isinstance(observe, dict):
+        raise SceneError("[observe] must be a table")
+    for key in observe:
+        if key != "quantities":
+            raise unknown_key_error("[observe]", key, ["quantities"])
+    quantities = observe.get("quantities", [])
+    if not isinstance(quantities, list) or not quantities:
+        raise SceneError("[observe] quantities must be a non-empty list")
+    for q in quantities:
+        if q not in OBSERVABLES:
+            near = difflib.get_close_matches(str(q), OBSERVABLES, n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else f"; valid: {', '.join(OBSERVABLES)}"
+            raise SceneError(f"unknown observable {q!r} in [observe] quantities{hint}")
+    run = validate_table("run", data.get("run", {}), RUN_KEYS)
+    if run["t_star_max"] is not None and run["s_max"] is not None:
+        raise SceneError("[run] sets both t_star_max and s_max; set exactly one")
+    if run["t_star_max"] is None and run["s_max"] is None:
+        run["t_star_max"] = 10.0
+    cls = engine_class(engine)
+    options = validate_table(engine, data.get(engine, {}), cls.option_schema)
+    scene = Scene(name=name, engine=engine, description=str(data.get("description", "")),
+                  system=_validate_system(data.get("system", {})), run=run,
+                  observe=tuple(dict.fromkeys(quantities)), options=options, source=source)
+    points = scene.points()            # validates every sweep value
+    for p in points:
+        scene.output_grid(p)           # t_star_max vs ε ≥ 1
+    cls.validate_scene(scene)
+    return scene
+
+
+def builtin_names() -> list[str]:
+    folder = resources.files("granbrown") / "scenes"
+    return sorted(f.name[:-5] for f in folder.iterdir() if f.name.endswith(".toml"))
+
+
+def load(name_or_path: str | None = None) -> Scene:
+    """Load a built-in scene by name, or a TOML file by path; None gives the default."""
+    name_or_path = name_or_path or "default"
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise SceneError(f"scene file not found: {name_or_path}")
+        text, source = path.read_text(), str(path)
+    elif name_or_path in builtin_names():
+        text = (resources.files("granbrown") / "scenes" / f"{name_or_path}.toml").read_text()
+        source = f"builtin:{name_or_path}"
+    else:
+        near = difflib.get_close_matches(name_or_path, builtin_names(), n=1)
+        hint = f"; did you mean {near[0]!r}?" if near else "; `granbrown scenes` lists them"
+        raise SceneError(f"unknown scene {name_or_path!r} (not a file, not a built-in){hint}")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"{source}: bad TOML: {err}") from None
+    return from_dict(data, source)

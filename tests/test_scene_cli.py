@@ -1,0 +1,121 @@
+"""Scenes, plans and the command line: validation, plans that say why, exit codes."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from granbrown import plan as pl, scene as sc
+from granbrown.cli import main
+from granbrown.errors import ParameterError, SceneError
+
+BASE = {"name": "t", "engine": "theory",
+        "system": {"dimension": 3, "mass_ratio": 0.01, "alpha": 0.5, "alpha_g": 0.99},
+        "run": {"t_star_max": 5.0, "samples": 5}, "observe": {"quantities": ["temperature_ratio"]}}
+
+
+def scene_with(**changes):
+    data = json.loads(json.dumps(BASE))
+    for path, value in changes.items():
+        table, _, key = path.rpartition("__")
+        (data[table] if table else data)[key] = value
+    return sc.from_dict(data)
+
+
+def test_every_builtin_scene_loads_and_plans():
+    names = sc.builtin_names()
+    assert {"default", *(f"fig{i}" for i in range(1, 9))} <= set(names)
+    for name in names:
+        s = sc.load(name)
+        plan = pl.resolve(s).as_dict()
+        assert plan["simulated"] and plan["skipped"] is not None
+
+
+def test_sweep_is_cartesian_product():
+    s = scene_with(system__alpha=[0.5, 0.9], system__mass_ratio=[0.01, 0.02])
+    assert len(s.points()) == 4
+
+
+@pytest.mark.parametrize("path,value,match", [
+    ("system__alhpa", 0.5, "did you mean 'alpha'"),
+    ("run__trajectoris", 10, "did you mean 'trajectories'"),
+    ("obsreve", {}, "did you mean 'observe'"),
+    ("observe__quantities", ["msdd"], "did you mean 'msd'"),
+    ("engine", "dsmcc", "engine must be one of"),
+])
+def test_unknown_keys_suggest_the_nearest(path, value, match):
+    with pytest.raises(SceneError, match=match):
+        scene_with(**{path: value})
+
+
+def test_bad_values_name_the_parameter():
+    with pytest.raises(ParameterError, match="alpha_g must be in"):
+        scene_with(system__alpha_g=[0.9, 1.2])
+    with pytest.raises(ParameterError, match="run.samples"):
+        scene_with(run__samples=1)
+    with pytest.raises(SceneError, match="exactly one"):
+        scene_with(run__s_max=3.0)
+    with pytest.raises(SceneError, match="needs epsilon < 1.*s_max"):
+        scene_with(system__alpha_g=0.95)
+
+
+def test_plan_skips_what_is_not_needed_and_says_why():
+    s = scene_with(system__alpha_g=1.0, system__alpha=1.0)
+    plan = pl.resolve(s).as_dict()
+    assert plan["skipped"]["gas_cooling"].startswith("alpha_g = 1")
+    assert "tracer_dissipation" in plan["skipped"] and "positions" in plan["skipped"]
+    assert "a2 = 0" in plan["skipped"]["sonine_gas"]
+    s = scene_with(observe__quantities=["msd", "diffusion"])
+    plan = pl.resolve(s).as_dict()
+    assert "positions" in plan["simulated"] and "tracer_temperature" in plan["skipped"]
+
+
+def test_theory_json(capsys):
+    assert main(["theory", "--dimension", "3", "--mass-ratio", "0.01", "--alpha", "0.5",
+                 "--alpha-g", "0.99", "--t-star", "0.1", "1", "10", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("epsilon", "a2", "zeta_over_gamma_e", "temperature_ratio_fp", "temperature_ratio_maxwell",
+                "temperature_ratio_sonine", "reduced_diffusion", "reduced_diffusion_maxwell"):
+        assert out[key] is not None, key
+    assert len(out["msd_reduced"]) == len(out["temperature_ratio_t"]) == 3
+    assert out["epsilon"] * 1.5 == pytest.approx(0.704, abs=1e-3)
+
+
+def test_theory_json_beyond_fp(capsys):
+    assert main(["theory", "--dimension", "3", "--mass-ratio", "0.01", "--alpha", "0.9",
+                 "--alpha-g", "0.95", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["temperature_ratio_fp"] is None and "epsilon < 1" in out["fp_error"]
+    assert out["temperature_ratio_sonine"] > 1
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["theory", "--dimension", "3", "--mass-ratio", "0.01", "--alpha", "1.5", "--alpha-g", "0.9"],
+     "alpha must be in [0, 1]; got 1.5"),
+    (["run", "no-such-scene"], "unknown scene 'no-such-scene'"),
+    (["theory", "--dimension", "3"], "required"),
+    (["frobnicate"], "invalid choice"),
+])
+def test_bad_input_exits_2_with_one_line(argv, needle):
+    proc = subprocess.run([sys.executable, "-m", "granbrown", *argv], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert needle in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_bad_toml_file(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = 'x\n")
+    with pytest.raises(SceneError, match="bad TOML"):
+        sc.load(str(bad))
+
+
+def test_run_writes_results_csv_and_figures(tmp_path):
+    assert main(["run", "fig4", "--out", str(tmp_path), "--quiet"]) == 0
+    res = json.loads((tmp_path / "results.json").read_text())
+    assert res["engine"] == "theory" and res["plan"]["skipped"]["sampling"]
+    point = res["points"][0]
+    assert len(point["series"]["t_star"]) == len(point["series"]["msd_reduced"]) == 40
+    assert "temperature_ratio" not in point["series"]          # not asked for, not computed
+    assert (tmp_path / "msd_reduced.png").stat().st_size > 10_000
+    assert (tmp_path / "series_00.csv").read_text().count("\n") == 42
