@@ -8,6 +8,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from granbrown import theory  # noqa: E402
+from granbrown.theory import finite_mass  # noqa: E402
 from granbrown.parameters import Parameters  # noqa: E402
 
 #: series key → (y label, theory function of (t*, p, θ0) or None, log y)
@@ -51,10 +52,13 @@ def series_figure(results, key, out_dir):
         else:
             ax.errorbar(x, y, yerr=np.asarray(err, dtype=float), fmt="o", ms=3, color=color,
                         capsize=2, label=label + " (sim.)")
+            p = Parameters(**pt["parameters"])
+            xs = np.geomspace(x.min(), x.max(), 120)
             if curve is not None and xkey == "t_star":
-                p = Parameters(**pt["parameters"])
-                xs = np.geomspace(x.min(), x.max(), 200)
                 ax.plot(xs, curve(xs, p, ratio0), "-", color=color, lw=1)
+            if key == "temperature_ratio" and (xkey == "t_star" or p.alpha_g < 1):
+                ax.plot(xs, finite_mass.temperature_ratio_relaxation(xs, p, "sonine", ratio0, xkey),
+                        "--", color=color, lw=0.8)
         if key == "temperature_ratio" and pt["theory"].get("temperature_ratio_sonine"):
             ax.axhline(pt["theory"]["temperature_ratio_sonine"], color=color, ls=":", lw=1)
         if key == "fourth_moment":
@@ -65,7 +69,7 @@ def series_figure(results, key, out_dir):
     ax.set_xlabel(r"$t^*$" if points[0]["series"].get("t_star") else r"$s=\ln(1+\zeta(0)t/2)$")
     ax.set_ylabel(ylabel)
     title = results["scene"]["name"] + f" ({results['engine']})"
-    ax.set_title(title + ("\nlines: FP theory; dotted: finite-Δ Sonine plateau"
+    ax.set_title(title + ("\nsolid: FP Eq. (2.23); dashed: finite-Δ Sonine; dotted: its plateau"
                           if key == "temperature_ratio" else ""), fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()

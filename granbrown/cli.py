@@ -75,7 +75,32 @@ def _cmd_run(args):
     paths = rs.write(results, out)
     from analysis.figures import scene_figures
     paths += scene_figures(results, out)
+    print(_summary_table(results))
     print(f"done in {wall:.2f} s; wrote " + ", ".join(str(p) for p in paths))
+
+
+#: scalar → theory key it is compared with
+_COMPARE = {"temperature_ratio_plateau": "temperature_ratio_sonine",
+            "reduced_diffusion": "reduced_diffusion_maxwell"}
+
+
+def _summary_table(results):
+    """Simulation scalars against the finite-Δ theory, with the deviation in standard errors."""
+    rows = []
+    for pt in results["points"]:
+        label = ", ".join(f"{k}={v:g}" for k, v in pt["parameters"].items())
+        for key, ref_key in _COMPARE.items():
+            value = pt["scalars"].get(key)
+            if value is None:
+                continue
+            ref = pt["theory"].get(ref_key)
+            err = pt["scalars"].get(key + "_stderr")
+            dev = (value - ref) / err if err and ref is not None else None
+            rows.append(f"  {label}: {key} = {value:.5g}"
+                        + (f" ± {err:.2g}" if err else "")
+                        + (f"  [{ref_key} {ref:.5g}" + (f", {dev:+.1f} σ]" if dev is not None else "]")
+                           if ref is not None else ""))
+    return "\n".join(["results:"] + rows) if rows else "results: (no scalars)"
 
 
 def build_parser():

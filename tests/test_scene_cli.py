@@ -111,7 +111,11 @@ def test_bad_toml_file(tmp_path):
 
 
 def test_run_writes_results_csv_and_figures(tmp_path):
-    assert main(["run", "fig4", "--out", str(tmp_path), "--quiet"]) == 0
+    scene = tmp_path / "msd.toml"
+    scene.write_text('name = "msd"\nengine = "theory"\n[system]\ndimension = 3\nmass_ratio = 0.01\n'
+                     'alpha = [0.5, 0.99]\nalpha_g = 0.99\n[run]\nsamples = 40\n'
+                     '[observe]\nquantities = ["msd"]\n')
+    assert main(["run", str(scene), "--out", str(tmp_path), "--quiet"]) == 0
     res = json.loads((tmp_path / "results.json").read_text())
     assert res["engine"] == "theory" and res["plan"]["skipped"]["sampling"]
     point = res["points"][0]

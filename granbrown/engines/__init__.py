@@ -5,6 +5,7 @@ from ..errors import SceneError
 
 _REGISTRY = {
     "theory": "granbrown.engines.theory_engine:TheoryEngine",
+    "dsmc": "granbrown.engines.dsmc.engine:DSMCEngine",
 }
 
 

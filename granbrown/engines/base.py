@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 
 @dataclass
@@ -37,7 +38,8 @@ class Engine:
         """Add the engine's own simulated/skipped entries for one point."""
 
     def __init__(self, scene, plan, out_dir, progress=True, resume=False):
-        self.scene, self.plan, self.out_dir = scene, plan, out_dir
+        self.scene, self.plan, self.out_dir = scene, plan, Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
         self.progress, self.resume = progress, resume
 
     def run(self):

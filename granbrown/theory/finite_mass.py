@@ -131,3 +131,33 @@ def reduced_diffusion_maxwell(p, gas="maxwell"):
     eps = require_fp_domain(p)
     gamma = hcs_temperature_ratio(p, gas)
     return gamma * (1 - eps) ** 2 / (2 * (momentum_relaxation_rate(gamma, p) - p.a * eps))
+
+
+def temperature_ratio_relaxation(times, p, gas="sonine", initial_ratio=1.0, clock="t_star"):
+    """T/T_g(t) at finite Δ for a Maxwellian tracer: dγ/dτ = −aγ(ζ_T(γ)/(aγ_e) − 2ε).
+
+    τ = ∫γ_e dt; `clock` names the times given: "t_star" (= a(1−ε)τ, needs ε < 1) or
+    "s" (= aετ, needs ε > 0). Tends to Eq. (2.23) as Δ → 0 and to hcs_temperature_ratio.
+    """
+    from scipy.integrate import solve_ivp
+    _check_gas(gas)
+    eps = epsilon(p)
+    if clock == "t_star":
+        per_tau = p.a * (1 - require_fp_domain(p))
+    elif clock == "s":
+        if eps == 0:
+            raise ParameterError("clock", "'t_star' for an elastic gas (s is identically 0)", clock)
+        per_tau = p.a * eps
+    else:
+        raise ParameterError("clock", "'t_star' or 's'", clock)
+    times = np.asarray(times, dtype=float)
+    target = 2 * eps
+
+    def rhs(_, y):   # in ln γ, per unit of the chosen clock
+        return [-p.a * (float(tracer_cooling_rate(math.exp(y[0]), p, gas)) - target) / per_tau]
+
+    sol = solve_ivp(rhs, (0.0, float(times.max())), [math.log(initial_ratio)], t_eval=np.sort(times),
+                    method="LSODA", rtol=1e-10, atol=1e-12)
+    out = np.empty_like(times)
+    out[np.argsort(times)] = np.exp(sol.y[0])
+    return out

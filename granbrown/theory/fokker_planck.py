@@ -154,3 +154,16 @@ def time_from_t_star(t_star, p, density, temperature0=1.0):
             f"physical time overflows float64 for log time s = ln(1 + zeta(0) t/2) > {_MAX_LOG_TIME:g} "
             f"(largest s asked: {float(np.max(s)):.6g}); use t* or s instead")
     return t_star / t_star_rate(p, density, temperature0) * expm1_over_x(s)
+
+
+def gas_collisions_per_friction_time(p):
+    """ν_g/γ_e: collisions per gas particle per unit τ = ∫γ_e dt (Maxwellian ⟨|c₁−c₂|⟩ = √2⟨|c|⟩).
+
+    Gas collisions per particle up to time t are (ν_g/γ_e)·τ, with τ = s/(aε) = t*/(a(1−ε)).
+    """
+    d = p.dimension
+    mean_c = math.gamma((d + 1) / 2) / math.gamma(d / 2)
+    c1 = math.pi ** ((d - 1) / 2) / math.gamma((d + 1) / 2)
+    rate = c1 * math.sqrt(2) * mean_c                    # ν_g/(nσ_g^{d−1}v_gχ)
+    friction = 4 * math.pi ** ((d - 1) / 2) * p.contact_distance ** (d - 1) * p.mass_ratio / (d * math.gamma(d / 2))
+    return rate / friction

@@ -1,0 +1,82 @@
+"""Ensemble observables with standard errors, one implementation for every engine.
+
+Samples arrive as per-batch sums (a batch is a group of independent trajectories: DSMC
+batches, MD replicas or tracer groups). Every estimate is a smooth function of batch
+means; its standard error is the delete-one-batch jackknife, which carries the
+correlations between output times and between numerator and denominator of a ratio.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.special import gammainc
+
+
+def jackknife(sums: dict, counts, estimator):
+    """Estimate and jackknife standard error of estimator(means) from per-batch sums.
+
+    sums: {name: array (B, ...)} of sums over each batch's samples; counts: (B,) samples
+    per batch; estimator: function of {name: mean array} returning an array or scalar.
+    """
+    counts = np.asarray(counts, dtype=float)
+    n_batches = counts.shape[0]
+    total_n = counts.sum()
+    totals = {k: np.asarray(v, dtype=float).sum(axis=0) for k, v in sums.items()}
+    full = np.asarray(estimator({k: v / total_n for k, v in totals.items()}), dtype=float)
+    if n_batches < 2:
+        return full, np.full_like(full, np.nan)
+    loo = np.array([np.asarray(estimator({k: (totals[k] - np.asarray(v, dtype=float)[b]) / (total_n - counts[b])
+                                          for k, v in sums.items()}), dtype=float)
+                    for b in range(n_batches)])
+    err = np.sqrt((n_batches - 1) / n_batches * np.sum((loo - loo.mean(axis=0)) ** 2, axis=0))
+    return full, err
+
+
+def temperature(mean_v2, mass, d):
+    """Kinetic temperature m⟨v²⟩/d (k_B = 1)."""
+    return mass * np.asarray(mean_v2) / d
+
+
+def reduced_fourth_moment(mean_v2, mean_v4, d):
+    """d⟨v⁴⟩/((d+2)⟨v²⟩²): 1 for a Gaussian, 1 + a₂ for the Sonine HCS gas."""
+    return d * np.asarray(mean_v4) / ((d + 2) * np.asarray(mean_v2) ** 2)
+
+
+def late_mask(x, fraction=0.5):
+    """Output times in the last part of the run: x ≥ fraction·max(x)."""
+    x = np.asarray(x, dtype=float)
+    return x >= fraction * x.max()
+
+
+def plateau(y, mask):
+    """Mean of a series over the masked (late) output times."""
+    return float(np.mean(np.asarray(y)[..., mask], axis=-1))
+
+
+def diffusion_coefficient(t, msd, mask, d):
+    """Least-squares slope of the MSD over the masked times, divided by 2d (D = slope/2d)."""
+    t = np.asarray(t, dtype=float)[mask]
+    y = np.asarray(msd, dtype=float)[mask]
+    if t.size < 2:
+        return float("nan")
+    slope = np.polyfit(t, y, 1)[0]
+    return float(slope / (2 * d))
+
+
+def speed_distribution(speeds, d, bins=30, c_max=3.0):
+    """Speed histogram normalised by the Gaussian of the sample's own temperature.
+
+    Speeds are scaled by the thermal speed (2T/m)^½ = (2⟨v²⟩/d)^½, so c = |v|/(2T/m)^½
+    and the Gaussian is φ_M(c) = π^(−d/2) e^(−c²). Returns bin edges in c, the ratio
+    F/F_M per bin (observed counts over Gaussian-expected counts) and its Poisson error.
+    """
+    speeds = np.asarray(speeds, dtype=float)
+    n = speeds.size
+    scale = math.sqrt(2 * np.mean(speeds**2) / d)
+    c = speeds / scale
+    edges = np.linspace(0.0, c_max, bins + 1)
+    counts, _ = np.histogram(c, bins=edges)
+    expected = n * np.diff(gammainc(d / 2, edges**2))
+    ratio = counts / expected
+    return edges, ratio, np.sqrt(counts) / expected

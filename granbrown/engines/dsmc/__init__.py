@@ -1,0 +1,1 @@
+"""DSMC of the Boltzmann–Lorentz equation: independent tracer trajectories in an HCS bath."""

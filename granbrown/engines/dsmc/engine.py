@@ -1,0 +1,244 @@
+"""The `dsmc` engine: plan → kernel chunks (checkpointed) → shared observables."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from analysis import observables as obs
+from ... import theory
+from ...errors import GranbrownError, SceneError
+from ...parameters import check_range
+from ...scene import _choice, _int
+from ..base import Engine, PointResult
+from . import driver
+
+
+def _t0(v):
+    return check_range("dsmc.t0", v, 0.0, 1.0, low_open=True)
+
+
+class DSMCEngine(Engine):
+    name = "dsmc"
+    statistical = True
+    option_schema = {
+        "method": ("exact", lambda v: _choice("dsmc.method", v, driver.METHODS)),
+        "t0": (2e-4, _t0),
+        "step_clock": ("physical", lambda v: _choice("dsmc.step_clock", v, driver.STEP_CLOCKS)),
+        "gas": ("sonine", lambda v: _choice("dsmc.gas", v, ("sonine", "maxwell"))),
+        "batches": (64, lambda v: _int("dsmc.batches", v, 2)),
+        "checkpoint_batches": (8, lambda v: _int("dsmc.checkpoint_batches", v, 1)),
+        "histogram_bins": (30, lambda v: _int("dsmc.histogram_bins", v, 2)),
+        "histogram_max": (3.0, lambda v: check_range("dsmc.histogram_max", v, 0.0, None, low_open=True)),
+        "max_steps_per_trajectory": (100_000_000, lambda v: _int("dsmc.max_steps_per_trajectory", v, 1)),
+    }
+
+    @classmethod
+    def validate_scene(cls, scene):
+        o = scene.options
+        if o["method"] != "fixed-step":
+            return
+        for p in scene.points():
+            if p.alpha_g == 1:
+                raise SceneError("dsmc.method = 'fixed-step' measures t0 in units of 1/zeta(0), which needs "
+                                 "alpha_g < 1; use method = 'exact' for an elastic gas")
+            su = cls._setup(scene, p)
+            steps = driver.fixed_step_count(su)
+            if steps > o["max_steps_per_trajectory"]:
+                raise SceneError(
+                    f"dsmc fixed-step with t0 = {o['t0']:g}/zeta(0) on the {o['step_clock']} clock needs "
+                    f"{steps:.3g} steps per trajectory at {p.to_dict()} (limit "
+                    f"dsmc.max_steps_per_trajectory = {o['max_steps_per_trajectory']:g}); use "
+                    "step_clock = 'log', a larger t0, a shorter run, or method = 'exact'")
+
+    @classmethod
+    def amend_plan(cls, scene, p, pp):
+        o = scene.options
+        if o["method"] == "exact":
+            pp.on("method", "exact: event-driven thinning in log time, no time-step bias")
+        else:
+            pp.on("method", f"fixed-step: t0 = {o['t0']:g}/zeta(0) on the {o['step_clock']} clock "
+                            "(the paper's scheme, O(t0) bias)")
+        if o["gas"] == "maxwell" and "sonine_gas" in pp:
+            pp.simulated.pop("sonine_gas")
+            pp.off("sonine_gas", "the scene asks dsmc.gas = 'maxwell'")
+        if theory.epsilon(p) == 0:
+            pp.off("log_time", "epsilon = 0: s = ln(1 + zeta(0)t/2) is identically 0, the clock is t*")
+        if "velocity_histogram" in pp:
+            pp.on("velocity_histogram", f"observable 'velocity_distribution' needs it: final speeds, "
+                                        f"{o['histogram_bins']} bins up to {o['histogram_max']:g} thermal speeds")
+
+    @classmethod
+    def _setup(cls, scene, p, pp=None):
+        o = scene.options
+        grid = scene.output_grid(p)
+        wants = (lambda item: item in pp) if pp is not None else (lambda item: True)
+        return driver.setup(
+            p, driver.tau_from_grid(p, grid), method=o["method"],
+            gas=o["gas"] if theory.sonine_a2(p.alpha_g, p.dimension) != 0 else "maxwell",
+            t0=o["t0"], step_clock=o["step_clock"],
+            initial_ratio=scene.run["initial_temperature_ratio"],
+            initial_distribution=scene.run["initial_distribution"],
+            temperature=wants("tracer_temperature"), fourth_moment=wants("fourth_moment"),
+            positions=wants("positions"))
+
+    # --- running ---------------------------------------------------------------------
+
+    def _fingerprint(self, index):
+        blob = json.dumps({"scene": self.scene.to_dict(), "point": index}, sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def _checkpoint_path(self, index):
+        return Path(self.out_dir) / f"dsmc_point_{index:02d}.npz"
+
+    def _load_checkpoint(self, index):
+        path = self._checkpoint_path(index)
+        if not (self.resume and path.exists()):
+            return None
+        data = dict(np.load(path))
+        if str(data["fingerprint"]) != self._fingerprint(index):
+            raise GranbrownError(f"{path} belongs to another scene or settings; "
+                                 "remove it or run without --resume into another --out")
+        return data
+
+    def _save_checkpoint(self, index, state):
+        path = self._checkpoint_path(index)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, fingerprint=self._fingerprint(index), **state)
+        os.replace(tmp, path)
+
+    def run_point(self, index, p, pp):
+        su = self._setup(self.scene, p, pp)
+        o, run = self.scene.options, self.scene.run
+        n_traj = run["trajectories"]
+        n_batches = min(o["batches"], n_traj)
+        bounds = driver.batch_bounds(n_traj, n_batches)
+        keep_speeds = "velocity_histogram" in pp
+        state = self._load_checkpoint(index) or {
+            "done": np.array(0), "w2": np.zeros((0, su.n_out)), "w4": np.zeros((0, su.n_out)),
+            "r2": np.zeros((0, su.n_out)), "counters": np.zeros((0, 3), dtype=np.int64),
+            "speeds": np.zeros(0), "wall": np.array(0.0)}
+        done = int(state["done"])
+        bar = _progress(self.progress, n_traj, int(bounds[done]), f"point {index + 1}/{len(self.plan.points)}")
+        with _deferred_interrupt() as interrupted:
+            while done < n_batches:
+                stop = min(n_batches, done + o["checkpoint_batches"])
+                start = time.perf_counter()
+                sums, counters, speeds = driver.run_chunk(su, run["seed"], bounds, done, stop, keep_speeds)
+                elapsed = time.perf_counter() - start
+                state = {k: np.concatenate([state[k], v]) for k, v in
+                         (("w2", sums["w2"]), ("w4", sums["w4"]), ("r2", sums["r2"]),
+                          ("counters", counters), ("speeds", speeds))} | {
+                    "done": np.array(stop), "wall": np.array(float(state["wall"]) + elapsed)}
+                self._save_checkpoint(index, state)
+                bar.update(int(bounds[stop] - bounds[done]))
+                bar.set_postfix(coll_per_s=f"{counters[:, 0].sum() / max(elapsed, 1e-9):.3g}")
+                done = stop
+                if interrupted():
+                    bar.close()
+                    raise KeyboardInterrupt
+        bar.close()
+        return self._results(p, pp, su, bounds, state)
+
+    # --- observables -----------------------------------------------------------------
+
+    def _results(self, p, pp, su, bounds, state):
+        d, D = p.dimension, p.mass_ratio
+        eps = theory.epsilon(p)
+        counts = np.diff(bounds)
+        grid = self.scene.output_grid(p)
+        tau = su.out_tau
+        summary = theory.summarize(p, t_star=grid["t_star"], initial_ratio=self.scene.run["initial_temperature_ratio"])
+        series, scalars = {}, {}
+        if eps > 0:
+            series["s"] = (p.a * eps * tau).tolist()
+        if eps < 1:
+            series["t_star"] = (p.a * (1 - eps) * tau).tolist()
+        series["gas_collisions"] = (theory.fokker_planck.gas_collisions_per_friction_time(p) * tau).tolist()
+        x = np.asarray(series["t_star"] if eps < 1 else series["s"])
+        late = obs.late_mask(x)
+
+        def put(name, estimator, sums):
+            value, err = obs.jackknife(sums, counts, estimator)
+            series[name], series[name + "_stderr"] = value.tolist(), err.tolist()
+
+        def put_scalar(name, estimator, sums):
+            value, err = obs.jackknife(sums, counts, estimator)
+            scalars[name], scalars[name + "_stderr"] = float(value), float(err)
+
+        # T/T_g = (m⟨v²⟩/d)/(m_g v_g²/2) with m = 1/Δ, m_g = v_g = 1 in the kernel's units
+        ratio = lambda m: obs.temperature(m["w2"], 1 / D, d) / 0.5  # noqa: E731
+        if "tracer_temperature" in pp:
+            put("temperature_ratio", ratio, {"w2": state["w2"]})
+            put_scalar("temperature_ratio_plateau", lambda m: obs.plateau(ratio(m), late), {"w2": state["w2"]})
+        if "fourth_moment" in pp:
+            put("fourth_moment", lambda m: obs.reduced_fourth_moment(m["w2"], m["w4"], d),
+                {"w2": state["w2"], "w4": state["w4"]})
+        if "positions" in pp:
+            if eps < 1:   # l*² = ⟨|κr|²⟩ = a(1−ε)³/Δ ⟨ρ²⟩
+                msd = lambda m: p.a * (1 - eps) ** 3 / D * m["r2"]  # noqa: E731
+                put("msd_reduced", msd, {"r2": state["r2"]})
+                if "diffusion_fit" in pp:
+                    put_scalar("reduced_diffusion",
+                               lambda m: obs.diffusion_coefficient(x, msd(m), late, d), {"r2": state["r2"]})
+            else:         # no FP units: positions in units of v_g/γ_e against s
+                put("msd_scaled", lambda m: m["r2"], {"r2": state["r2"]})
+        extra = {}
+        if "velocity_histogram" in pp:
+            o = self.scene.options
+            edges, fr, err = obs.speed_distribution(state["speeds"], d, o["histogram_bins"], o["histogram_max"])
+            extra["velocity_distribution"] = {"at": "last output time", "bin_edges": edges.tolist(),
+                                              "ratio_to_gaussian": fr.tolist(), "ratio_stderr": err.tolist()}
+            series["velocity_distribution"] = fr.tolist()
+            series["velocity_distribution_stderr"] = err.tolist()
+            series["velocity_distribution_bin_edges"] = edges.tolist()
+        c = state["counters"].sum(axis=0)
+        wall = float(state["wall"])
+        counters = {"trajectories": int(bounds[-1]), "batches": int(len(counts)),
+                    "collisions": int(c[0]), "candidates": int(c[1]), "steps": int(c[2]),
+                    "kernel_wall_s": wall, "threads": numba.get_num_threads(),
+                    "collisions_per_s": c[0] / wall if wall > 0 else None}
+        return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,
+                           counters=counters, extra=extra)
+
+
+class _NoBar:
+    def update(self, n): pass
+    def set_postfix(self, **kw): pass
+    def close(self): pass
+
+
+def _progress(enabled, total, initial, desc):
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+    return tqdm(total=total, initial=initial, desc=desc, unit="traj", dynamic_ncols=True)
+
+
+@contextmanager
+def _deferred_interrupt():
+    """First Ctrl-C: finish and save the running chunk, then stop. Second: stop now."""
+    flag = {"hit": False}
+    previous = signal.getsignal(signal.SIGINT)
+
+    def handler(signum, frame):
+        if flag["hit"]:
+            raise KeyboardInterrupt
+        flag["hit"] = True
+
+    try:
+        signal.signal(signal.SIGINT, handler)
+    except ValueError:          # not the main thread
+        yield lambda: False
+        return
+    try:
+        yield lambda: flag["hit"]
+    finally:
+        signal.signal(signal.SIGINT, previous)
