@@ -79,6 +79,79 @@ def series_figure(results, key, out_dir):
     return path
 
 
+def velocity_figure(results, out_dir):
+    """F/F_M against c = |v|/(2T/m)^½ at the last output time (paper Fig. 6)."""
+    points = [pt for pt in results["points"] if pt["series"].get("velocity_distribution")]
+    if not points:
+        return None
+    varying = _varying(results["points"])
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    for i, pt in enumerate(points):
+        s = pt["series"]
+        edges = np.asarray(s["velocity_distribution_bin_edges"])
+        centers = 0.5 * (edges[1:] + edges[:-1])
+        eps = pt["theory"]["epsilon"]
+        ax.errorbar(centers, s["velocity_distribution"], yerr=s["velocity_distribution_stderr"], fmt="o-",
+                    ms=3, capsize=2, color=f"C{i % 10}",
+                    label=_label(pt["parameters"], varying) + f" (ε={eps:.3g})")
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_xlabel(r"$c=|v|/(2T/m)^{1/2}$")
+    ax.set_ylabel(r"$F/F_M$")
+    ax.set_ylim(0, 2.5)
+    ax.set_title(results["scene"]["name"] + ": tracer speed distribution over the Gaussian", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(out_dir) / "velocity_distribution.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+#: scalar → (y label, {legend: theory function of Parameters})
+SWEEP_PANELS = {
+    "temperature_ratio_plateau": (r"$T_\infty/T_g$", {
+        "FP $a/(1-\\epsilon)$": lambda p: theory.asymptotic_temperature_ratio(p),
+        "finite-Δ Sonine": lambda p: finite_mass.hcs_temperature_ratio(p, "sonine")}),
+    "reduced_diffusion": (r"$D^*$", {
+        "FP $D^*=1/2$": lambda p: 0.5,
+        "finite-Δ Maxwell": lambda p: finite_mass.reduced_diffusion_maxwell(p)}),
+}
+
+
+def sweep_figure(results, key, out_dir):
+    """A scalar against the one swept parameter, with theory curves (paper Figs. 2 and 5)."""
+    points = results["points"]
+    varying = _varying(points)
+    if len(varying) != 1 or len(points) < 3 or points[0]["scalars"].get(key) is None:
+        return None
+    name = varying[0]
+    ylabel, curves = SWEEP_PANELS[key]
+    x = np.array([pt["parameters"][name] for pt in points])
+    y = np.array([pt["scalars"][key] for pt in points])
+    err = np.array([pt["scalars"].get(key + "_stderr") or 0.0 for pt in points])
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    ax.errorbar(x, y, yerr=err, fmt="o", ms=4, capsize=2, color="C0", label=results["engine"])
+    grid = np.linspace(x.min(), x.max(), 60)
+    base = Parameters(**points[0]["parameters"])
+    for i, (label, f) in enumerate(curves.items()):
+        try:
+            ax.plot(grid, [f(base.replace(**{name: float(v)})) for v in grid], ["-", "--"][i % 2],
+                    color="k", lw=1, label=label)
+        except Exception:        # a level that does not exist here (e.g. FP at ε ≥ 1)
+            continue
+    ax.set_xlabel(name)
+    ax.set_ylabel(ylabel)
+    ax.set_title(results["scene"]["name"] + f": {key} against {name}", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(out_dir) / f"{key}_vs_{name}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def scene_figures(results, out_dir):
     """Every figure the results support; returns the written paths."""
-    return [p for p in (series_figure(results, k, out_dir) for k in PANELS) if p is not None]
+    paths = [series_figure(results, k, out_dir) for k in PANELS] + [velocity_figure(results, out_dir)]
+    paths += [sweep_figure(results, k, out_dir) for k in SWEEP_PANELS]
+    return [p for p in paths if p is not None]

@@ -73,34 +73,30 @@ def _cmd_run(args):
     wall = time.perf_counter() - start
     results = rs.assemble(s, plan, s.engine, wall, point_results)
     paths = rs.write(results, out)
-    from analysis.figures import scene_figures
-    paths += scene_figures(results, out)
+    from analysis.report import write_report
+    report, figures = write_report(out)
+    paths += [report, *figures]
     print(_summary_table(results))
     print(f"done in {wall:.2f} s; wrote " + ", ".join(str(p) for p in paths))
 
 
-#: scalar → theory key it is compared with
-_COMPARE = {"temperature_ratio_plateau": "temperature_ratio_sonine",
-            "reduced_diffusion": "reduced_diffusion_maxwell"}
-
-
 def _summary_table(results):
-    """Simulation scalars against the finite-Δ theory, with the deviation in standard errors."""
-    rows = []
-    for pt in results["points"]:
-        label = ", ".join(f"{k}={v:g}" for k, v in pt["parameters"].items())
-        for key, ref_key in _COMPARE.items():
-            value = pt["scalars"].get(key)
-            if value is None:
-                continue
-            ref = pt["theory"].get(ref_key)
-            err = pt["scalars"].get(key + "_stderr")
-            dev = (value - ref) / err if err and ref is not None else None
-            rows.append(f"  {label}: {key} = {value:.5g}"
-                        + (f" ± {err:.2g}" if err else "")
-                        + (f"  [{ref_key} {ref:.5g}" + (f", {dev:+.1f} σ]" if dev is not None else "]")
-                           if ref is not None else ""))
+    """Simulation scalars against the theory levels, with the deviation in standard errors."""
+    from analysis.report import comparison_rows
+    rows = [f"  {label}: {key} = {value:.5g}" + (f" ± {err:.2g}" if err else "")
+            + f"  [{ref_key} {ref:.5g}" + (f", {dev:+.1f} σ]" if dev is not None else "]")
+            for label, key, ref_key, ref, value, err, dev in comparison_rows(results)]
     return "\n".join(["results:"] + rows) if rows else "results: (no scalars)"
+
+
+def _cmd_report(args):
+    from analysis.report import write_report
+    from .errors import GranbrownError
+    folder = Path(args.folder)
+    if not (folder / "results.json").is_file():
+        raise GranbrownError(f"no results.json in {folder}")
+    path, figures = write_report(folder)
+    print(f"wrote {path} and {len(figures)} figure(s)")
 
 
 def build_parser():
@@ -127,6 +123,9 @@ def build_parser():
     run.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     run.add_argument("--quiet", action="store_true", help="no progress bars")
     run.set_defaults(func=_cmd_run)
+    rep = sub.add_parser("report", help="figures and a Markdown report from a results folder")
+    rep.add_argument("folder")
+    rep.set_defaults(func=_cmd_report)
     return parser
 
 

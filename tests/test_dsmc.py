@@ -134,6 +134,16 @@ def test_elastic_everything_gives_equipartition_from_any_start(tmp_path):
         within(s["fourth_moment"][-1], s["fourth_moment_stderr"][-1], 1.0)
 
 
+@pytest.mark.parametrize("d", [2, 3])
+def test_elastic_light_tracer_equilibrates(tmp_path, d):
+    # Δ = 5: the tracer is faster than the gas, so the |w|-stream of candidates dominates
+    r = run_dsmc(tmp_path, dict(dimension=d, mass_ratio=5.0, alpha=1.0, alpha_g=1.0),
+                 dict(trajectories=20000, t_star_max=100.0, t_star_min=40.0, samples=8,
+                      initial_temperature_ratio=0.2), observe=("temperature_ratio", "fourth_moment"))[0]
+    within(r.scalars["temperature_ratio_plateau"], r.scalars["temperature_ratio_plateau_stderr"], 1.0)
+    within(r.series["fourth_moment"][-1], r.series["fourth_moment_stderr"][-1], 1.0)
+
+
 def test_uniform_start_relaxes_to_gaussian(tmp_path):
     r = run_dsmc(tmp_path, dict(PAPER, alpha=0.7), dict(trajectories=8000, t_star_max=10.0, samples=12,
                                                          t_star_min=1e-3, initial_distribution="uniform"),

@@ -123,3 +123,18 @@ def test_run_writes_results_csv_and_figures(tmp_path):
     assert "temperature_ratio" not in point["series"]          # not asked for, not computed
     assert (tmp_path / "msd_reduced.png").stat().st_size > 10_000
     assert (tmp_path / "series_00.csv").read_text().count("\n") == 42
+
+
+def test_report_regenerates_figures_and_table(tmp_path):
+    scene = tmp_path / "sweep.toml"
+    scene.write_text('name = "sweep"\nengine = "dsmc"\n[system]\ndimension = 3\nmass_ratio = 0.01\n'
+                     'alpha = [0.5, 0.7, 0.9]\nalpha_g = 0.99\n[run]\ntrajectories = 500\nt_star_max = 5.0\n'
+                     'samples = 8\n[observe]\nquantities = ["temperature_ratio"]\n')
+    out = tmp_path / "out"
+    assert main(["run", str(scene), "--out", str(out), "--quiet"]) == 0
+    (out / "report.md").unlink()
+    assert main(["report", str(out)]) == 0
+    text = (out / "report.md").read_text()
+    assert "| alpha=0.5 | temperature_ratio_plateau | temperature_ratio_sonine |" in text
+    assert (out / "temperature_ratio_plateau_vs_alpha.png").exists()
+    assert main(["report", str(tmp_path)]) == 2          # no results.json there
