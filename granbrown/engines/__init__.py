@@ -6,6 +6,7 @@ from ..errors import SceneError
 _REGISTRY = {
     "theory": "granbrown.engines.theory_engine:TheoryEngine",
     "dsmc": "granbrown.engines.dsmc.engine:DSMCEngine",
+    "md": "granbrown.engines.md_engine:MDEngine",
 }
 
 

@@ -156,14 +156,15 @@ def time_from_t_star(t_star, p, density, temperature0=1.0):
     return t_star / t_star_rate(p, density, temperature0) * expm1_over_x(s)
 
 
-def gas_collisions_per_friction_time(p):
-    """ν_g/γ_e: collisions per gas particle per unit τ = ∫γ_e dt (Maxwellian ⟨|c₁−c₂|⟩ = √2⟨|c|⟩).
-
-    Gas collisions per particle up to time t are (ν_g/γ_e)·τ, with τ = s/(aε) = t*/(a(1−ε)).
-    """
+def gas_collision_frequency(p, density, temperature):
+    """ν_g: collisions per gas particle per unit time, χ nσ_g^{d−1} C₁ ⟨|c₁−c₂|⟩ v_g (Maxwellian ⟨|c₁−c₂|⟩ = √2⟨|c|⟩)."""
     d = p.dimension
     mean_c = math.gamma((d + 1) / 2) / math.gamma(d / 2)
     c1 = math.pi ** ((d - 1) / 2) / math.gamma((d + 1) / 2)
-    rate = c1 * math.sqrt(2) * mean_c                    # ν_g/(nσ_g^{d−1}v_gχ)
-    friction = 4 * math.pi ** ((d - 1) / 2) * p.contact_distance ** (d - 1) * p.mass_ratio / (d * math.gamma(d / 2))
-    return rate / friction
+    chi = enskog_chi(p.solid_fraction, d)
+    return chi * density * c1 * math.sqrt(2) * mean_c * thermal_speed(temperature)
+
+
+def gas_collisions_per_friction_time(p):
+    """ν_g/γ_e: gas collisions per particle per unit τ = ∫γ_e dt = s/(aε) = t*/(a(1−ε))."""
+    return float(gas_collision_frequency(p, 1.0, 1.0) / friction_coefficient(p, 1.0, 1.0))

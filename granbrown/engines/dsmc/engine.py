@@ -13,6 +13,7 @@ import numba
 import numpy as np
 
 from analysis import observables as obs
+from analysis.ensemble import tracer_series
 from ... import theory
 from ...errors import GranbrownError, SceneError
 from ...parameters import check_range
@@ -156,46 +157,23 @@ class DSMCEngine(Engine):
         grid = self.scene.output_grid(p)
         tau = su.out_tau
         summary = theory.summarize(p, t_star=grid["t_star"], initial_ratio=self.scene.run["initial_temperature_ratio"])
-        series, scalars = {}, {}
+        series = {}
         if eps > 0:
             series["s"] = (p.a * eps * tau).tolist()
         if eps < 1:
             series["t_star"] = (p.a * (1 - eps) * tau).tolist()
         series["gas_collisions"] = (theory.fokker_planck.gas_collisions_per_friction_time(p) * tau).tolist()
         x = np.asarray(series["t_star"] if eps < 1 else series["s"])
-        late = obs.late_mask(x)
-
-        def put(name, estimator, sums):
-            value, err = obs.jackknife(sums, counts, estimator)
-            series[name], series[name + "_stderr"] = value.tolist(), err.tolist()
-
-        def put_scalar(name, estimator, sums):
-            value, err = obs.jackknife(sums, counts, estimator)
-            scalars[name], scalars[name + "_stderr"] = float(value), float(err)
-
-        # T/T_g = (m⟨v²⟩/d)/(m_g v_g²/2) with m = 1/Δ, m_g = v_g = 1 in the kernel's units
-        ratio = lambda m: obs.temperature(m["w2"], 1 / D, d) / 0.5  # noqa: E731
-        if "tracer_temperature" in pp:
-            put("temperature_ratio", ratio, {"w2": state["w2"]})
-            put_scalar("temperature_ratio_plateau", lambda m: obs.plateau(ratio(m), late), {"w2": state["w2"]})
-        if "fourth_moment" in pp:
-            put("fourth_moment", lambda m: obs.reduced_fourth_moment(m["w2"], m["w4"], d),
-                {"w2": state["w2"], "w4": state["w4"]})
-        if "positions" in pp:
-            if eps < 1:   # l*² = ⟨|κr|²⟩ = a(1−ε)³/Δ ⟨ρ²⟩
-                msd = lambda m: p.a * (1 - eps) ** 3 / D * m["r2"]  # noqa: E731
-                put("msd_reduced", msd, {"r2": state["r2"]})
-                if "diffusion_fit" in pp:
-                    put_scalar("reduced_diffusion",
-                               lambda m: obs.diffusion_coefficient(x, msd(m), late, d), {"r2": state["r2"]})
-            else:         # no FP units: positions in units of v_g/γ_e against s
-                put("msd_scaled", lambda m: m["r2"], {"r2": state["r2"]})
-        extra = {}
-        if "velocity_histogram" in pp:
+        # kernel units: m_g = v_g = 1, so T_g = 1/2 and m = 1/Δ; l*² = a(1−ε)³/Δ ⟨ρ²⟩
+        more, scalars = tracer_series(
+            {"v2": state["w2"], "v4": state["w4"], "r2": state["r2"]}, counts, d=d, mass=1 / D,
+            gas_temperature=0.5, x=x, msd_factor=p.a * (1 - eps) ** 3 / D if eps < 1 else None,
+            temperature="tracer_temperature" in pp, fourth_moment="fourth_moment" in pp,
+            positions="positions" in pp, diffusion="diffusion_fit" in pp)
+        series.update(more)
+        if "velocity_histogram" in pp:     # at the last output time, in units of the thermal speed
             o = self.scene.options
             edges, fr, err = obs.speed_distribution(state["speeds"], d, o["histogram_bins"], o["histogram_max"])
-            extra["velocity_distribution"] = {"at": "last output time", "bin_edges": edges.tolist(),
-                                              "ratio_to_gaussian": fr.tolist(), "ratio_stderr": err.tolist()}
             series["velocity_distribution"] = fr.tolist()
             series["velocity_distribution_stderr"] = err.tolist()
             series["velocity_distribution_bin_edges"] = edges.tolist()
@@ -206,7 +184,7 @@ class DSMCEngine(Engine):
                     "kernel_wall_s": wall, "threads": numba.get_num_threads(),
                     "collisions_per_s": c[0] / wall if wall > 0 else None}
         return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,
-                           counters=counters, extra=extra)
+                           counters=counters)
 
 
 class _NoBar:

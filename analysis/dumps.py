@@ -1,0 +1,101 @@
+"""LAMMPS dumps read with MDAnalysis, streamed frame by frame into plain arrays.
+
+Known pitfalls handled here: MDAnalysis needs all of `xu yu zu` (and `vx vy vz`), reads
+float32, shifts positions by the box origin (harmless for displacements), guesses every
+mass as 1 (masses come from the run's own records instead), and needs dt for times.
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from granbrown.errors import GranbrownError
+
+
+class DumpError(GranbrownError):
+    """A dump that cannot be read: names the file and the frame."""
+
+
+@dataclass
+class Trajectory:
+    path: str
+    steps: np.ndarray        # (F,) time steps of the frames
+    times: np.ndarray        # (F,) steps·dt
+    ids: np.ndarray          # (K,) atom ids, sorted
+    types: np.ndarray        # (K,)
+    positions: np.ndarray    # (F, K, 3) unwrapped, float64 (from float32)
+    velocities: np.ndarray   # (F, K, 3)
+
+    @property
+    def n_frames(self):
+        return self.steps.shape[0]
+
+
+def read_dump(path, dt, atom_type=None) -> Trajectory:
+    """Read a `custom` dump with id type xu yu zu vx vy vz; keep atoms of `atom_type` (or all)."""
+    import MDAnalysis as mda
+    path = Path(path)
+    if not path.is_file():
+        raise DumpError(f"{path}: no such dump file")
+    if not dt or dt <= 0:
+        raise DumpError(f"{path}: a time step dt > 0 is needed to turn dump steps into times; got {dt!r}")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)      # "Guessed all Masses to 1.0"
+            u = mda.Universe(str(path), format="LAMMPSDUMP", dt=dt, lammps_coordinate_convention="unwrapped")
+    except Exception as err:        # MDAnalysis raises many types for a bad header
+        raise DumpError(f"{path}: not a readable LAMMPS dump with id type xu yu zu vx vy vz ({err})") from None
+    atoms = u.atoms if atom_type is None else u.select_atoms(f"type {atom_type}")
+    if atoms.n_atoms == 0:
+        raise DumpError(f"{path}: no atoms of type {atom_type}")
+    order = np.argsort(atoms.ids)
+    steps, pos, vel = [], [], []
+    n_frames = len(u.trajectory)
+    for frame in range(n_frames):
+        try:
+            ts = u.trajectory[frame]
+        except Exception as err:
+            if frame == n_frames - 1:
+                warnings.warn(f"{path}: dropped a partly written last frame {frame} ({err})")
+                break
+            raise DumpError(f"{path}: frame {frame} is corrupted ({err})") from None
+        if not ts.has_velocities:
+            raise DumpError(f"{path}: frame {frame} has no vx vy vz columns")
+        steps.append(int(ts.data["step"]))
+        pos.append(atoms.positions[order].astype(np.float64))
+        vel.append(atoms.velocities[order].astype(np.float64))
+    steps = np.asarray(steps)
+    if np.any(np.diff(steps) <= 0):
+        raise DumpError(f"{path}: time steps do not increase (frame {int(np.argmin(np.diff(steps))) + 1})")
+    return Trajectory(path=str(path), steps=steps, times=steps * dt, ids=atoms.ids[order],
+                      types=atoms.types[order], positions=np.asarray(pos), velocities=np.asarray(vel))
+
+
+def infer_dimension(traj: Trajectory) -> int:
+    """2 when z and vz never change, else 3."""
+    z, vz = traj.positions[..., 2], traj.velocities[..., 2]
+    return 2 if np.ptp(z) == 0 and np.all(vz == 0) else 3
+
+
+def tracer_sums(traj: Trajectory, d: int):
+    """Per-frame sums over atoms of |v|², |v|⁴ and |r(t) − r(0)|² (the ensemble inputs)."""
+    v2 = np.sum(traj.velocities[..., :d] ** 2, axis=-1)
+    dr = traj.positions[..., :d] - traj.positions[:1, :, :d]
+    r2 = np.sum(dr**2, axis=-1)
+    return {"v2": v2.sum(axis=1), "v4": (v2**2).sum(axis=1), "r2": r2.sum(axis=1)}, traj.positions.shape[1]
+
+
+def read_thermo(path):
+    """A `fix ave/time` file → dict of columns (names from its second header line)."""
+    path = Path(path)
+    if not path.is_file():
+        raise DumpError(f"{path}: no such thermo file")
+    header = [line for line in path.read_text().splitlines()[:3] if line.startswith("#")]
+    names = header[-1].lstrip("# ").split()
+    data = np.loadtxt(path, comments="#", ndmin=2)
+    if data.shape[1] != len(names):
+        raise DumpError(f"{path}: {data.shape[1]} columns but header names {len(names)}")
+    return {name: data[:, i] for i, name in enumerate(names)}

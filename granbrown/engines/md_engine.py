@@ -1,0 +1,220 @@
+"""The `md` engine: LAMMPS 2D granular gas with heavy tracers; dumps → shared observables."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from analysis.dumps import read_dump, read_thermo
+from analysis.ensemble import tracer_series
+from .. import theory
+from ..errors import SceneError
+from ..md import fidelity
+from ..md.driver import MDSetup, run_replica
+from ..parameters import Parameters, check_range
+from ..scene import _int
+from .base import Engine, PointResult
+
+#: homogeneity thresholds of driver.gas_state_check (1 = homogeneous, statistical noise ~ 0.2)
+HCS_LIMIT = 3.0
+
+
+def _bool(name):
+    def check(v):
+        if not isinstance(v, bool):
+            raise SceneError(f"{name} must be true or false; got {v!r}")
+        return v
+    return check
+
+
+def _pos(name, low=0.0, high=None):
+    return lambda v: check_range(name, v, low, high, low_open=True)
+
+
+def shear_instability_length(p, density):
+    """L_c = 2π/k_c of the HCS shear mode, k_c² = ζ/(2ν_η), dilute 2D disks (η = √(mT/π)/(2σ))."""
+    zeta = float(theory.gas_cooling_rate(p, density, 1.0))
+    if zeta == 0:
+        return math.inf
+    eta = math.sqrt(1.0 / math.pi) / 2.0
+    return 2 * math.pi / math.sqrt(zeta / (2 * eta / density))
+
+
+class MDEngine(Engine):
+    name = "md"
+    statistical = True
+    option_schema = {
+        "gas_particles": (3025, lambda v: _int("md.gas_particles", v, 16)),
+        "solid_fraction": (0.01, _pos("md.solid_fraction", 0.0, 0.5)),
+        "tracers": (1, lambda v: _int("md.tracers", v, 1)),
+        "replicas": (2, lambda v: _int("md.replicas", v, 1)),
+        "max_overlap": (0.005, _pos("md.max_overlap", 0.0, 0.2)),
+        "approach_speed": (3.0, _pos("md.approach_speed")),
+        "steps_per_contact": (20.0, lambda v: check_range("md.steps_per_contact", v, 5.0, None)),
+        "rescale": (True, _bool("md.rescale")),
+        "rescale_every": (500, lambda v: _int("md.rescale_every", v, 1)),
+        "thermo_every": (500, lambda v: _int("md.thermo_every", v, 1)),
+        "hcs_collisions": (20.0, _pos("md.hcs_collisions")),
+        "seed": (1, lambda v: _int("md.seed", v, 1)),
+    }
+
+    @classmethod
+    def validate_scene(cls, scene):
+        o = scene.options
+        sys_ = scene.system
+        if sys_["dimension"] != 2:
+            raise SceneError(f"the md engine simulates 2D disks: system.dimension must be 2; got {sys_['dimension']}")
+        phi = sys_["solid_fraction"]
+        if phi not in (0, 0.0) and phi != o["solid_fraction"]:
+            raise SceneError(f"system.solid_fraction = {phi} contradicts md.solid_fraction = {o['solid_fraction']}; "
+                             "the MD box sets it: give md.solid_fraction only")
+        sys_["solid_fraction"] = o["solid_fraction"]
+        if scene.run["t_star_max"] is None:
+            raise SceneError("the md engine needs run.t_star_max (epsilon < 1): its dumps are mapped to t*")
+        if o["rescale"] and o["thermo_every"] % o["rescale_every"]:
+            raise SceneError(f"md.thermo_every = {o['thermo_every']} must be a multiple of md.rescale_every = "
+                             f"{o['rescale_every']} (the rescaling energy is recorded on those steps)")
+        if o["tracers"] * 10 > o["gas_particles"]:
+            raise SceneError(f"md.tracers = {o['tracers']} is too many for {o['gas_particles']} gas disks "
+                             "(keep tracers <= gas_particles/10; their dissipation heats the comparison)")
+
+    @classmethod
+    def amend_plan(cls, scene, p, pp):
+        o = scene.options
+        pp.on("contacts", f"soft Hooke disks: peak overlap {o['max_overlap']:g} sigma at "
+                          f"{o['approach_speed']:g} v_g, {o['steps_per_contact']:g} steps per contact")
+        if o["rescale"]:
+            pp.on("rescaled_hcs", f"all velocities rescaled every {o['rescale_every']} steps to T_g = 1; "
+                                  "time mapped through the measured T_g")
+        else:
+            pp.off("rescaled_hcs", "md.rescale = false: real-time cooling")
+        for item in ("velocity_histogram",):
+            if item in pp:
+                pp.simulated.pop(item)
+                pp.off(item, "not implemented for md yet")
+
+    def run_point(self, index, p, pp):
+        o, run = self.scene.options, self.scene.run
+        contact = fidelity.contact_model(p.alpha_g, p.alpha, p.mass_ratio, o["max_overlap"], o["approach_speed"],
+                                         o["steps_per_contact"])
+        n = 4 * o["solid_fraction"] / math.pi                       # number density, σ_g = 1
+        eps = theory.require_fp_domain(p)
+        ge = float(theory.friction_coefficient(p, n, 1.0))
+        rate = p.a * (1 - eps) * ge                                 # dt*/dt at T_g = 1
+        if o["rescale"]:
+            t_max = run["t_star_max"] / rate
+        else:
+            t_max = float(theory.time_from_t_star(run["t_star_max"], p, n, 1.0))
+        t_min = (run["t_star_min"] or run["t_star_max"] * 1e-3) / rate
+        mean_free_time = 1 / float(theory.fokker_planck.gas_collision_frequency(p, n, 1.0))
+        setup = MDSetup(
+            gas_particles=o["gas_particles"], solid_fraction=o["solid_fraction"], tracers=o["tracers"],
+            tracer_mass=1 / p.mass_ratio, tracer_diameter=p.size_ratio, alpha=p.alpha, alpha_g=p.alpha_g,
+            rescale=o["rescale"], hcs_steps=int(math.ceil(o["hcs_collisions"] * mean_free_time / contact.dt)),
+            production_steps=int(math.ceil(t_max / contact.dt)), first_dump=max(1, int(t_min / contact.dt)),
+            frames=run["samples"], spacing=run["spacing"], initial_ratio=run["initial_temperature_ratio"],
+            rescale_every=o["rescale_every"], thermo_every=o["thermo_every"], min_distance=0.9, contact=contact)
+        records, trajs, thermos = [], [], []
+        bar = _progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}")
+        for r in range(o["replicas"]):
+            folder = self.out_dir / f"md_point_{index:02d}" / f"replica_{r:03d}"
+            if not self.resume and (folder / "done.json").exists():
+                (folder / "done.json").unlink()
+            records.append(run_replica(setup, folder, seed=o["seed"] * 100003 + 1000 * index + r + 1))
+            trajs.append(read_dump(folder / "production.dump", contact.dt, atom_type=2))
+            thermos.append(read_thermo(folder / "production_thermo.dat"))
+            bar.update(1)
+        bar.close()
+        return self._results(p, pp, setup, n, records, trajs, thermos)
+
+    def _results(self, p, pp, setup, n, records, trajs, thermos):
+        d, dt = 2, setup.contact.dt
+        steps = trajs[0].steps
+        if any(t.steps.shape != steps.shape or np.any(t.steps != steps) for t in trajs):
+            raise SceneError("replicas dumped different frames; rerun without --resume")
+        # the gas temperature the run had, at every frame; its √T_g integral is the clock
+        times = steps * dt
+        tg = np.mean([np.interp(steps, th["TimeStep"], th["v_Tg"]) for th in thermos], axis=0)
+        tgrid = thermos[0]["TimeStep"] * dt
+        tg_grid = np.mean([th["v_Tg"] for th in thermos], axis=0)
+        clock = np.concatenate([[0.0], np.cumsum(np.diff(tgrid) * 0.5 * (np.sqrt(tg_grid[1:]) + np.sqrt(tg_grid[:-1])))])
+        clock_frames = np.interp(times, tgrid, clock)
+        eps_nominal = theory.epsilon(p)
+        zeta_measured = _measured_cooling_rate(thermos, dt, setup.rescale)
+        ge = float(theory.friction_coefficient(p, n, 1.0))
+        eps_measured = zeta_measured / (2 * p.a * ge)
+        pm = _with_epsilon(p, eps_measured)
+        rate = p.a * (1 - eps_measured) * ge
+        t_star = rate * clock_frames
+        v0 = math.sqrt(p.a / (1 - eps_measured) * 2 * p.mass_ratio)    # at T_g = 1
+        kappa = rate / v0
+        # batches: single tracer trajectories (tracers of one gas are independent to O(K/N))
+        v2 = np.concatenate([np.sum(t.velocities[..., :d] ** 2, axis=-1).T for t in trajs])
+        r2 = np.concatenate([np.sum((t.positions[..., :d] - t.positions[:1, :, :d]) ** 2, axis=-1).T
+                             for t in trajs])
+        sums, counts = {"v2": v2, "v4": v2**2, "r2": r2}, np.ones(v2.shape[0])
+        keep = t_star > 0
+        series, scalars = tracer_series({k: v[:, keep] for k, v in sums.items()}, counts, d=d,
+                                        mass=setup.tracer_mass, gas_temperature=tg[keep], x=t_star[keep],
+                                        msd_factor=kappa**2, temperature="tracer_temperature" in pp,
+                                        fourth_moment="fourth_moment" in pp, positions="positions" in pp,
+                                        diffusion="diffusion_fit" in pp)
+        series = {"t_star": t_star[keep].tolist(), "time": times[keep].tolist(), **series}
+        checks = [(rec["gas_check"], "after the HCS stage") for rec in records] + \
+                 [(rec["production_check"], "at the end of production") for rec in records]
+        worst = max(checks, key=lambda c: max(c[0]["flow_ratio"], c[0]["density_ratio"]))
+        box_ratio = setup.box_length / shear_instability_length(p, n)
+        hcs_ok = max(worst[0]["flow_ratio"], worst[0]["density_ratio"]) < HCS_LIMIT and box_ratio < 1
+        reason = None if hcs_ok else (
+            f"flow ratio {worst[0]['flow_ratio']:.2f}, density ratio {worst[0]['density_ratio']:.2f} "
+            f"{worst[1]} (homogeneous: about 1, limit {HCS_LIMIT}); box/L_shear = {box_ratio:.2f}")
+        scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, hcs_ok=hcs_ok,
+                       hcs_reason=reason, box_over_shear_length=box_ratio,
+                       flow_ratio_max=worst[0]["flow_ratio"], density_ratio_max=worst[0]["density_ratio"])
+        gas = {"time": tgrid.tolist(), "gas_temperature": tg_grid.tolist(),
+               "gas_collisions_per_particle": (np.mean([th["c_ncontact"] for th in thermos], axis=0).cumsum()
+                                               * setup.thermo_every * dt / setup.contact.contact_time
+                                               / setup.gas_particles).tolist()}
+        wall = sum(r["gas_wall_s"] + r["production_wall_s"] for r in records)
+        atoms = setup.gas_particles
+        counters = {"replicas": len(records), "tracers_per_gas": setup.tracers,
+                    "trajectories": int(len(counts)),
+                    "hcs_steps": setup.hcs_steps, "production_steps": setup.production_steps,
+                    "wall_s": wall, "atom_steps_per_s": atoms * (setup.hcs_steps + setup.production_steps)
+                    * len(records) / wall}
+        summary = theory.summarize(pm)
+        summary["epsilon_nominal"] = eps_nominal
+        return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,
+                           counters=counters, extra={"gas_history": gas, "contact_model": setup.contact.as_dict()})
+
+
+def _measured_cooling_rate(thermos, dt, rescaled):
+    """ζ at T_g = 1 from the run: energy the rescaling put back per unit time over the kinetic
+    energy (rescaled runs), or the slope of 1/√T_g (Haff's law) otherwise."""
+    rates = []
+    for th in thermos:
+        t = th["TimeStep"] * dt
+        half = t >= 0.1 * t[-1]                 # skip the first transient after the tracers appear
+        if rescaled:
+            slope = np.polyfit(t[half], th["v_added"][half], 1)[0]
+            rates.append(-slope / np.mean(th["v_ke"][half]) / math.sqrt(np.mean(th["v_Tg"][half])))
+        else:
+            rates.append(2 * np.polyfit(t, 1 / np.sqrt(th["v_Tg"]), 1)[0])
+    return float(np.mean(rates))
+
+
+def _with_epsilon(p: Parameters, eps):
+    """The same point with Δ rescaled so that ε equals the measured one (theory at measured ε)."""
+    return p.replace(mass_ratio=p.mass_ratio * theory.epsilon(p) / eps) if eps > 0 else p
+
+
+class _NoBar:
+    def update(self, n): pass
+    def close(self): pass
+
+
+def _progress(enabled, total, desc):
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+    return tqdm(total=total, desc=desc, unit="replica", dynamic_ncols=True)

@@ -1,0 +1,202 @@
+"""MD engine (LAMMPS): contacts, Haff's law, a short tracer run. Small and seeded; tolerances
+are 4σ of the run's own standard error."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from analysis.dumps import read_thermo
+from granbrown import plan as pl, scene as sc, theory
+from granbrown.engines.md_engine import MDEngine
+from granbrown.errors import SceneError
+from granbrown.md import driver, fidelity
+from granbrown.md.lammps_loader import new_lammps
+from granbrown.parameters import Parameters
+from granbrown.theory import finite_mass as fm
+
+Z = 4.0
+
+
+def two_disk(e, tracer_mass, b, model, speed=1.0):
+    """Measured normal restitution and tangential change of one collision at impact parameter b.
+
+    The normal is the line of centres at closest approach (the apse), as for a central force."""
+    lmp = new_lammps()
+    lmp.commands_string(f"""
+units lj
+dimension 2
+atom_style sphere
+atom_modify sort 0 0.0
+boundary p p p
+region box block -10 10 -10 10 -0.5 0.5
+create_box 2 box
+create_atoms 1 single {-math.sqrt(1 - b * b) - 0.05} {b} 0
+create_atoms 2 single 0.0 0.0 0
+set type * diameter 1.0
+set type 1 mass 1.0
+set type 2 mass {tracer_mass}
+pair_style granular
+pair_coeff * * hooke {model.kn} {e} damping coeff_restitution tangential linear_nohistory 0.0 0.0
+comm_modify vel yes
+neighbor 1.0 bin
+neigh_modify delay 0 every 1 check yes
+velocity all set 0 0 0
+set type 1 vx {speed}
+fix 1 all nve
+fix 2 all enforce2d
+timestep {model.dt}
+run 0
+""")
+    v0 = lmp.numpy.extract_atom("v")[:2, :2].copy()
+    closest, normal = 9.0, None
+    steps = int((0.1 / speed + 3 * model.contact_time * math.sqrt(2)) / model.dt)
+    for _ in range(steps):
+        lmp.command("run 1 pre no post no")
+        x = lmp.numpy.extract_atom("x")[:2, :2]
+        dx = x[1] - x[0]
+        r = float(np.hypot(*dx))
+        if r < closest:
+            closest, normal = r, dx / r
+    v1 = lmp.numpy.extract_atom("v")[:2, :2].copy()
+    lmp.close()
+    g0, g1 = v0[0] - v0[1], v1[0] - v1[1]
+    t = np.array([-normal[1], normal[0]])
+    return -(g1 @ normal) / (g0 @ normal), abs(g1 @ t - g0 @ t)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return fidelity.contact_model(0.9, 0.8, 0.02)      # the md engine's default fidelity
+
+
+@pytest.mark.parametrize("tracer_mass,e", [(1.0, 0.9), (50.0, 0.8)])
+def test_head_on_restitution(model, tracer_mass, e):
+    mean, spread = fidelity.phase_averaged_restitution(e, model.kn, model.dt, tracer_mass)
+    assert abs(mean - e) < 1e-3
+    assert spread < 0.02             # where in a step the contact starts: ±1 % at 20 steps per contact
+
+
+@pytest.mark.parametrize("tracer_mass,e", [(1.0, 0.9), (50.0, 0.8)])
+def test_oblique_collisions_keep_tangential_velocity(model, tracer_mass, e):
+    for b in (0.3, 0.7):
+        en, dt_ = two_disk(e, tracer_mass, b, model)
+        assert dt_ < 1e-3
+        assert abs(en - e) < 0.01    # soft contact: the normal turns during the contact (k_n^-1/2)
+
+
+def test_gas_follows_haffs_law(tmp_path):
+    phi, n_disks, alpha_g = 0.05, 400, 0.9
+    c = fidelity.contact_model(alpha_g, 1.0, 1.0, max_overlap=0.02)
+    p = Parameters(2, 1.0, 1.0, alpha_g, solid_fraction=phi)
+    density = 4 * phi / math.pi
+    zeta0 = float(theory.gas_cooling_rate(p, density, 1.0))      # Enskog χ at φ
+    rates = []
+    for seed in range(1, 6):
+        folder = tmp_path / f"r{seed}"
+        folder.mkdir()
+        driver._run_stage("gas", folder, driver._vars(
+            N=n_disks, phi=phi, seed=seed, steps=int(3 / zeta0 / c.dt), prefix=folder / "gas", alpha_g=alpha_g,
+            kn=c.kn, dt=c.dt, skin=0.5, T0=1.0, rescale=False, rescale_every=500, thermo_every=200,
+            inputs=driver.inputs_folder()), "gas_hcs.in")
+        th = read_thermo(folder / "gas_thermo.dat")
+        t = th["TimeStep"] * c.dt
+        late = t > 0.5 / zeta0                                    # after the Maxwellian start relaxed
+        rates.append(2 * np.polyfit(t[late], 1 / np.sqrt(th["v_Tg"][late]), 1)[0])   # 1/√T_g = 1 + ζ0t/2
+    rates = np.array(rates)
+    err = rates.std(ddof=1) / math.sqrt(len(rates))
+    assert abs(rates.mean() - zeta0) < Z * err, (rates, zeta0)
+
+
+@pytest.fixture(scope="module")
+def tracer_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("md")
+    scene = sc.from_dict({
+        "name": "md-test", "engine": "md",
+        "system": {"dimension": 2, "mass_ratio": 0.2, "alpha": 0.8, "alpha_g": 0.95},
+        "run": {"t_star_max": 8.0, "t_star_min": 0.02, "samples": 40, "spacing": "linear"},
+        "observe": {"quantities": ["temperature_ratio", "msd", "fourth_moment"]},
+        "md": {"gas_particles": 300, "solid_fraction": 0.05, "tracers": 2, "replicas": 10,
+               "max_overlap": 0.02, "hcs_collisions": 10, "seed": 3}})
+    plan = pl.resolve(scene)
+    return MDEngine(scene, plan, out, progress=False).run()[0], out
+
+
+def test_tracer_temperature_relaxes_to_theory(tracer_run):
+    r, _ = tracer_run
+    s, sc_ = r.series, r.scalars
+    assert sc_["hcs_ok"], sc_["hcs_reason"]
+    # theory at the ε the run measured (its tracers and soft contacts included)
+    p = Parameters(**r.parameters)
+    pm = p.replace(mass_ratio=p.mass_ratio * theory.epsilon(p) / sc_["epsilon_measured"])
+    assert abs(sc_["temperature_ratio_plateau"] - fm.hcs_temperature_ratio(pm, "sonine")) \
+        < Z * sc_["temperature_ratio_plateau_stderr"]
+    assert abs(s["temperature_ratio"][0] - 1.0) < Z * s["temperature_ratio_stderr"][0] + 0.05
+
+
+def test_msd_ballistic_then_diffusive(tracer_run):
+    r, _ = tracer_run
+    t = np.asarray(r.series["t_star"])
+    msd, err = np.asarray(r.series["msd_reduced"]), np.asarray(r.series["msd_reduced_stderr"])
+    p = Parameters(**r.parameters)
+    pm = p.replace(mass_ratio=p.mass_ratio * theory.epsilon(p) / r.scalars["epsilon_measured"])
+    ref = theory.msd_reduced(t, pm)
+    early, late = t < 0.1, t > 4
+    # ballistic start: l*² ≈ dθt*²/2 (the tracer starts at T_g, θ = T_g/T_∞)
+    assert np.all(np.abs(msd[early] - ref[early]) < Z * err[early])
+    # diffusive: within error of the FP law (finite-Δ D* allowance derived from theory)
+    allowance = abs(fm.reduced_diffusion_maxwell(pm) / 0.5 - 1) * ref[late]
+    assert np.all(np.abs(msd[late] - ref[late]) < Z * err[late] + allowance)
+
+
+def test_results_record_the_run(tracer_run):
+    r, out = tracer_run
+    assert r.counters["replicas"] == 10 and r.counters["trajectories"] == 20
+    assert r.scalars["epsilon_nominal"] > 0 and r.scalars["epsilon_measured"] > 0
+    assert set(r.extra["contact_model"]) >= {"kn", "dt", "e_gas_tracer_realised"}
+    assert (out / "md_point_00" / "replica_000" / "production.dump").exists()
+
+
+def test_resume_reuses_finished_replicas(tracer_run):
+    r, out = tracer_run
+    scene = sc.from_dict({
+        "name": "md-test", "engine": "md",
+        "system": {"dimension": 2, "mass_ratio": 0.2, "alpha": 0.8, "alpha_g": 0.95},
+        "run": {"t_star_max": 8.0, "t_star_min": 0.02, "samples": 40, "spacing": "linear"},
+        "observe": {"quantities": ["temperature_ratio", "msd", "fourth_moment"]},
+        "md": {"gas_particles": 300, "solid_fraction": 0.05, "tracers": 2, "replicas": 10,
+               "max_overlap": 0.02, "hcs_collisions": 10, "seed": 3}})
+    again = MDEngine(scene, pl.resolve(scene), out, progress=False, resume=True).run()[0]
+    assert again.series == r.series
+    record = json.loads((out / "md_point_00" / "replica_000" / "done.json").read_text())
+    assert record["production_wall_s"] > 0
+
+
+def test_overlap_beyond_bound_stops_with_stage_and_step(tmp_path, model):
+    setup = driver.MDSetup(gas_particles=200, solid_fraction=0.2, tracers=1, tracer_mass=50.0, tracer_diameter=1.0,
+                           alpha=0.8, alpha_g=0.9, rescale=True, hcs_steps=100, production_steps=2000,
+                           first_dump=10, frames=5, spacing="log", initial_ratio=1.0, rescale_every=100,
+                           thermo_every=100, min_distance=0.99999, contact=model)
+    with pytest.raises(driver.MDError, match=r"stage 'production'.*Fix halt condition.*step"):
+        driver.run_replica(setup, tmp_path / "r", seed=1)
+
+
+@pytest.mark.parametrize("change,match", [
+    ({"system": {"dimension": 3}}, "2D disks"),
+    ({"md": {"tracers": 50, "gas_particles": 100}}, "too many"),
+    ({"run": {"s_max": 3.0, "t_star_max": None}}, "t_star_max"),
+    ({"md": {"steps_per_contact": 2.0}}, "steps_per_contact"),
+    ({"md": {"thermo_every": 300, "rescale_every": 200}}, "multiple"),
+])
+def test_bad_md_scenes(change, match):
+    data = {"name": "x", "engine": "md",
+            "system": {"dimension": 2, "mass_ratio": 0.02, "alpha": 0.9, "alpha_g": 0.99},
+            "run": {"t_star_max": 1.0}, "md": {}}
+    for table, values in change.items():
+        for k, v in values.items():
+            if v is None:
+                data[table].pop(k, None)
+            else:
+                data[table][k] = v
+    with pytest.raises((SceneError, ValueError), match=match):
+        sc.from_dict(data)
