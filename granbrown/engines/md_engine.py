@@ -15,6 +15,8 @@ from ..parameters import Parameters, check_range
 from ..scene import _int
 from .base import Engine, PointResult
 
+#: gases this large start on a square lattice (random overlap-free insertion is O(N·tries))
+LATTICE_START = 20_000
 #: homogeneity thresholds of driver.gas_state_check (1 = homogeneous, statistical noise ~ 0.2)
 HCS_LIMIT = 3.0
 
@@ -71,6 +73,11 @@ class MDEngine(Engine):
         sys_["solid_fraction"] = o["solid_fraction"]
         if scene.run["t_star_max"] is None:
             raise SceneError("the md engine needs run.t_star_max (epsilon < 1): its dumps are mapped to t*")
+        n_gas = o["gas_particles"]
+        if n_gas >= LATTICE_START and round(math.sqrt(n_gas)) ** 2 != n_gas:
+            m = round(math.sqrt(n_gas))
+            raise SceneError(f"md.gas_particles = {n_gas} >= {LATTICE_START} starts on a square lattice and must be "
+                             f"a perfect square; try {m * m}")
         if o["rescale"] and o["thermo_every"] % o["rescale_every"]:
             raise SceneError(f"md.thermo_every = {o['thermo_every']} must be a multiple of md.rescale_every = "
                              f"{o['rescale_every']} (the rescaling energy is recorded on those steps)")
@@ -113,7 +120,8 @@ class MDEngine(Engine):
             rescale=o["rescale"], hcs_steps=int(math.ceil(o["hcs_collisions"] * mean_free_time / contact.dt)),
             production_steps=int(math.ceil(t_max / contact.dt)), first_dump=max(1, int(t_min / contact.dt)),
             frames=run["samples"], spacing=run["spacing"], initial_ratio=run["initial_temperature_ratio"],
-            rescale_every=o["rescale_every"], thermo_every=o["thermo_every"], min_distance=0.9, contact=contact)
+            rescale_every=o["rescale_every"], thermo_every=o["thermo_every"], min_distance=0.9, contact=contact,
+            start="lattice" if o["gas_particles"] >= LATTICE_START else "random")
         records, trajs, thermos = [], [], []
         bar = _progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}")
         for r in range(o["replicas"]):

@@ -39,6 +39,7 @@ class MDSetup:
     thermo_every: int
     min_distance: float
     contact: ContactModel
+    start: str = "random"     # "lattice" for large gases (N = M², no slow overlap-free insertion)
 
     @property
     def box_length(self):
@@ -110,7 +111,7 @@ def run_replica(setup: MDSetup, folder: Path, seed: int):
                   rescale_every=setup.rescale_every, thermo_every=setup.thermo_every, inputs=inputs_folder())
     start = time.perf_counter()
     gas_check = _run_stage("gas", folder, _vars(
-        N=setup.gas_particles, phi=setup.solid_fraction, seed=seed, steps=setup.hcs_steps,
+        N=setup.gas_particles, phi=setup.solid_fraction, seed=seed, steps=setup.hcs_steps, start=setup.start,
         prefix=folder / "gas", **common), "gas_hcs.in")
     mid = time.perf_counter()
     prod_check = _run_stage("production", folder, _vars(
