@@ -19,6 +19,14 @@ PANELS = {
 }
 
 
+def _save(fig, ax, path):
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _label(params, varying):
     names = {"alpha": r"$\alpha$", "alpha_g": r"$\alpha_g$", "mass_ratio": r"$\Delta$",
              "dimension": "d", "size_ratio": r"$\sigma/\sigma_g$", "solid_fraction": r"$\phi$"}
@@ -71,12 +79,7 @@ def series_figure(results, key, out_dir):
     title = results["scene"]["name"] + f" ({results['engine']})"
     ax.set_title(title + ("\nsolid: FP Eq. (2.23); dashed: finite-Δ Sonine; dotted: its plateau"
                           if key == "temperature_ratio" else ""), fontsize=9)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(out_dir) / f"{key}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, ax, Path(out_dir) / f"{key}.png")
 
 
 def velocity_figure(results, out_dir):
@@ -99,12 +102,7 @@ def velocity_figure(results, out_dir):
     ax.set_ylabel(r"$F/F_M$")
     ax.set_ylim(0, 2.5)
     ax.set_title(results["scene"]["name"] + ": tracer speed distribution over the Gaussian", fontsize=9)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(out_dir) / "velocity_distribution.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, ax, Path(out_dir) / "velocity_distribution.png")
 
 
 #: scalar → (y label, {legend: theory function of Parameters})
@@ -142,12 +140,7 @@ def sweep_figure(results, key, out_dir):
     ax.set_xlabel(name)
     ax.set_ylabel(ylabel)
     ax.set_title(results["scene"]["name"] + f": {key} against {name}", fontsize=9)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(out_dir) / f"{key}_vs_{name}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, ax, Path(out_dir) / f"{key}_vs_{name}.png")
 
 
 def scene_figures(results, out_dir):

@@ -108,18 +108,22 @@ def test_gas_follows_haffs_law(tmp_path):
     assert abs(rates.mean() - zeta0) < Z * err, (rates, zeta0)
 
 
-@pytest.fixture(scope="module")
-def tracer_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("md")
-    scene = sc.from_dict({
+def tracer_scene():
+    # tracers' mass 2·5 against 300 gas disks: 3 %, so the gas stays a bath
+    return sc.from_dict({
         "name": "md-test", "engine": "md",
         "system": {"dimension": 2, "mass_ratio": 0.2, "alpha": 0.8, "alpha_g": 0.95},
         "run": {"t_star_max": 8.0, "t_star_min": 0.02, "samples": 40, "spacing": "linear"},
         "observe": {"quantities": ["temperature_ratio", "msd", "fourth_moment"]},
         "md": {"gas_particles": 300, "solid_fraction": 0.05, "tracers": 2, "replicas": 10,
                "max_overlap": 0.02, "hcs_collisions": 10, "seed": 3}})
-    plan = pl.resolve(scene)
-    return MDEngine(scene, plan, out, progress=False).run()[0], out
+
+
+@pytest.fixture(scope="module")
+def tracer_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("md")
+    scene = tracer_scene()
+    return MDEngine(scene, pl.resolve(scene), out, progress=False).run()[0], out
 
 
 def test_tracer_temperature_relaxes_to_theory(tracer_run):
@@ -159,13 +163,7 @@ def test_results_record_the_run(tracer_run):
 
 def test_resume_reuses_finished_replicas(tracer_run):
     r, out = tracer_run
-    scene = sc.from_dict({
-        "name": "md-test", "engine": "md",
-        "system": {"dimension": 2, "mass_ratio": 0.2, "alpha": 0.8, "alpha_g": 0.95},
-        "run": {"t_star_max": 8.0, "t_star_min": 0.02, "samples": 40, "spacing": "linear"},
-        "observe": {"quantities": ["temperature_ratio", "msd", "fourth_moment"]},
-        "md": {"gas_particles": 300, "solid_fraction": 0.05, "tracers": 2, "replicas": 10,
-               "max_overlap": 0.02, "hcs_collisions": 10, "seed": 3}})
+    scene = tracer_scene()
     again = MDEngine(scene, pl.resolve(scene), out, progress=False, resume=True).run()[0]
     assert again.series == r.series
     record = json.loads((out / "md_point_00" / "replica_000" / "done.json").read_text())
