@@ -67,11 +67,25 @@ def read_dump(path, dt, atom_type=None) -> Trajectory:
         steps.append(int(ts.data["step"]))
         pos.append(atoms.positions[order].astype(np.float64))
         vel.append(atoms.velocities[order].astype(np.float64))
+    written = _count_frames(path)
+    if written > len(steps):
+        warnings.warn(f"{path}: dropped a partly written last frame ({written} frames begun, {len(steps)} complete)")
     steps = np.asarray(steps)
     if np.any(np.diff(steps) <= 0):
         raise DumpError(f"{path}: time steps do not increase (frame {int(np.argmin(np.diff(steps))) + 1})")
     return Trajectory(path=str(path), steps=steps, times=steps * dt, ids=atoms.ids[order],
                       types=atoms.types[order], positions=np.asarray(pos), velocities=np.asarray(vel))
+
+
+def _count_frames(path, chunk=1 << 24):
+    """Frames begun in the file (ITEM: TIMESTEP headers), streamed in chunks."""
+    marker, count, tail = b"ITEM: TIMESTEP", 0, b""
+    with open(path, "rb") as fh:
+        while block := fh.read(chunk):
+            data = tail + block
+            count += data.count(marker)
+            tail = data[-(len(marker) - 1):]      # a marker split across two blocks
+    return count
 
 
 def infer_dimension(traj: Trajectory) -> int:

@@ -99,6 +99,42 @@ def _cmd_report(args):
     print(f"wrote {path} and {len(figures)} figure(s)")
 
 
+def _cmd_analyze(args):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from analysis.analyze import TracerEnsemble
+    from .results import _clean
+    ens = TracerEnsemble(args.dumps, args.dt, args.tracer_type, args.mass, args.dimension, args.thermo).run()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(_clean(ens.results), indent=1))
+    s = ens.results["series"]
+    t = np.asarray(s["time"])
+    written = [out / "results.json"]
+    for key, ylabel, logy in (("msd", "MSD", True), ("temperature", "tracer temperature", False),
+                              ("temperature_ratio", "T/T_g", False)):
+        if key not in s:
+            continue
+        fig, ax = plt.subplots(figsize=(6.4, 4.6))
+        sel = t > 0 if logy else slice(None)
+        ax.errorbar(t[sel], np.asarray(s[key])[sel], yerr=np.asarray(s[key + "_stderr"])[sel], fmt="o-", ms=3)
+        ax.set_xscale("log" if logy else "linear")
+        ax.set_yscale("log" if logy else "linear")
+        ax.set_xlabel("time")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{ens.results['trajectories']} trajectories from {len(args.dumps)} dump(s)", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(out / f"{key}.png", dpi=110)
+        plt.close(fig)
+        written.append(out / f"{key}.png")
+    if not ens.results["mass_given"]:
+        print("note: --mass not given; temperatures assume mass 1 (dump masses are not the real ones)")
+    print(f"{ens.results['trajectories']} trajectories, {ens.results['frames']} frames, d = "
+          f"{ens.results['dimension']}; wrote " + ", ".join(map(str, written)))
+
+
 def build_parser():
     parser = _Parser(prog="granbrown", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -123,6 +159,15 @@ def build_parser():
     run.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     run.add_argument("--quiet", action="store_true", help="no progress bars")
     run.set_defaults(func=_cmd_run)
+    an = sub.add_parser("analyze", help="MSD and temperature of tracers from any LAMMPS dump(s)")
+    an.add_argument("dumps", nargs="+", help="dumps with id type xu yu zu vx vy vz (one per replica)")
+    an.add_argument("--dt", type=float, required=True, help="the run's time step")
+    an.add_argument("--tracer-type", help="atom type of the tracers (default: all atoms)")
+    an.add_argument("--thermo", help="fix ave/time file with the gas temperature, for T/T_g")
+    an.add_argument("--mass", type=float, help="tracer mass (dumps do not carry it)")
+    an.add_argument("--dimension", type=int, help="2 or 3 (default: 2 when z and vz are constant)")
+    an.add_argument("--out", required=True)
+    an.set_defaults(func=_cmd_analyze)
     rep = sub.add_parser("report", help="figures and a Markdown report from a results folder")
     rep.add_argument("folder")
     rep.set_defaults(func=_cmd_report)

@@ -1,0 +1,148 @@
+"""Dump reading and observables on synthetic trajectories with known answers."""
+import json
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from analysis import observables as obs
+from analysis.analyze import TracerEnsemble
+from analysis.dumps import DumpError, read_dump
+from granbrown.cli import main
+
+Z = 4.0
+
+
+def write_dump(path, steps, positions, velocities, box=1000.0, types=None, truncate_last=False):
+    """A LAMMPS custom dump: ITEM: ATOMS id type xu yu zu vx vy vz."""
+    n = positions.shape[1]
+    types = np.full(n, 2) if types is None else types
+    lines = []
+    for f, step in enumerate(steps):
+        lines += ["ITEM: TIMESTEP", str(step), "ITEM: NUMBER OF ATOMS", str(n), "ITEM: BOX BOUNDS pp pp pp",
+                  f"0 {box}", f"0 {box}", "-0.5 0.5", "ITEM: ATOMS id type xu yu zu vx vy vz"]
+        for i in range(n):
+            x, v = positions[f, i], velocities[f, i]
+            lines.append(f"{i + 1} {types[i]} {x[0]:.10g} {x[1]:.10g} {x[2]:.10g} {v[0]:.10g} {v[1]:.10g} {v[2]:.10g}")
+    if truncate_last:
+        lines = lines[:-(n // 2)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_jackknife_of_a_mean_is_the_standard_error():
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(400, 3))
+    value, err = obs.jackknife({"x": x}, np.ones(400), lambda m: m["x"])
+    np.testing.assert_allclose(value, x.mean(axis=0))
+    np.testing.assert_allclose(err, x.std(axis=0, ddof=1) / math.sqrt(400), rtol=1e-10)
+
+
+def test_ballistic_msd_is_exact(tmp_path):
+    rng = np.random.default_rng(2)
+    k, steps = 20, np.array([0, 1, 3, 10, 30, 100])
+    v = np.zeros((k, 3))
+    v[:, :2] = rng.normal(size=(k, 2))
+    x0 = np.zeros((k, 3))
+    x0[:, :2] = rng.uniform(0, 100, size=(k, 2))
+    dt = 0.01
+    pos = np.array([x0 + v * s * dt for s in steps])
+    vel = np.repeat(v[None], len(steps), axis=0)
+    dump = write_dump(tmp_path / "ballistic.dump", steps, pos, vel)
+    res = TracerEnsemble([dump], dt, atom_type=2, mass=3.0).run().results
+    assert res["dimension"] == 2
+    t = steps * dt
+    exact = np.mean(np.sum(v**2, axis=1)) * t**2
+    # MDAnalysis stores positions as float32: each coordinate is off by up to half an ulp of |x|
+    ulp = np.spacing(np.float32(np.abs(pos).max()))
+    bound = 2 * 2 * np.sqrt(exact) * ulp + 2 * (2 * ulp) ** 2
+    assert np.all(np.abs(np.asarray(res["series"]["msd"]) - exact) <= bound)
+    np.testing.assert_allclose(res["series"]["temperature"], 3.0 * np.mean(np.sum(v**2, axis=1)) / 2, rtol=1e-6)
+
+
+def test_ornstein_uhlenbeck_sampled_exactly(tmp_path):
+    # dv = −γv dt + √(2γT/m) dW per component, sampled exactly on log-spaced steps, 2 replicas
+    rng = np.random.default_rng(3)
+    gamma, temp, mass, dt, k = 0.5, 2.0, 4.0, 0.05, 400
+    steps = np.unique(np.round(np.geomspace(1, 2000, 25)).astype(int))
+    steps = np.concatenate([[0], steps])
+    sig2 = temp / mass
+    paths = []
+    for rep in range(2):
+        v = np.zeros((k, 3))
+        x = np.zeros((k, 3))
+        v[:, :2] = rng.normal(scale=math.sqrt(sig2), size=(k, 2))
+        pos, vel = [x.copy()], [v.copy()]
+        for a, b in zip(steps[:-1], steps[1:]):
+            h = (b - a) * dt
+            e = math.exp(-gamma * h)
+            # exact joint Gaussian update of (x, v) over h
+            var_v = sig2 * (1 - e * e)
+            cov = sig2 / gamma * (1 - e) ** 2
+            var_x = sig2 / gamma**2 * (2 * gamma * h - 3 + 4 * e - e * e)
+            c = np.linalg.cholesky(np.array([[var_x, cov], [cov, var_v]]))
+            z = rng.normal(size=(k, 2, 2))
+            dx = c[0, 0] * z[..., 0]
+            dv = c[1, 0] * z[..., 0] + c[1, 1] * z[..., 1]
+            x[:, :2] += v[:, :2] * (1 - e) / gamma + dx
+            v[:, :2] = v[:, :2] * e + dv
+            pos.append(x.copy())
+            vel.append(v.copy())
+        paths.append(write_dump(tmp_path / f"ou{rep}.dump", steps, np.array(pos), np.array(vel)))
+    res = TracerEnsemble(paths, dt, mass=mass).run().results
+    s = res["series"]
+    t = np.asarray(s["time"])
+    ref = 2 * 2 * sig2 / gamma**2 * (gamma * t - 1 + np.exp(-gamma * t))
+    err = np.asarray(s["msd_stderr"])
+    assert np.all(np.abs(np.asarray(s["msd"])[1:] - ref[1:]) < Z * err[1:])
+    assert np.all(np.abs(np.asarray(s["temperature"]) - temp) < Z * np.asarray(s["temperature_stderr"]))
+    assert res["trajectories"] == 2 * k
+
+
+def test_truncated_last_frame_is_dropped_with_a_warning(tmp_path):
+    steps = np.array([0, 10, 20])
+    pos = np.zeros((3, 4, 3))
+    vel = np.ones((3, 4, 3))
+    vel[..., 2] = 0
+    dump = write_dump(tmp_path / "cut.dump", steps, pos, vel, truncate_last=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        traj = read_dump(dump, 0.1)
+    assert traj.n_frames == 2 and any("partly written last frame" in str(w.message) for w in caught)
+
+
+def test_bad_dumps_give_clear_errors(tmp_path):
+    with pytest.raises(DumpError, match="no such dump file"):
+        read_dump(tmp_path / "missing.dump", 0.1)
+    bad = tmp_path / "bad.dump"
+    bad.write_text("this is not a dump\n")
+    with pytest.raises(DumpError, match="bad.dump"):
+        read_dump(bad, 0.1)
+    with pytest.raises(DumpError, match="dt > 0"):
+        read_dump(bad, 0.0)
+    steps = np.array([0, 10])
+    ok = write_dump(tmp_path / "a.dump", steps, np.zeros((2, 3, 3)), np.zeros((2, 3, 3)))
+    other = write_dump(tmp_path / "b.dump", np.array([0, 20]), np.zeros((2, 3, 3)), np.zeros((2, 3, 3)))
+    with pytest.raises(DumpError, match="frames"):
+        TracerEnsemble([ok, other], 0.1).run()
+    assert main(["analyze", str(bad), "--dt", "0.1", "--out", str(tmp_path / "o")]) == 2
+
+
+def test_analyze_command_on_a_real_md_dump(tmp_path):
+    # a small real run of the md engine's LAMMPS inputs, then granbrown analyze on its dump
+    from granbrown.md import driver, fidelity
+    model = fidelity.contact_model(0.95, 0.8, 0.2, max_overlap=0.02)
+    setup = driver.MDSetup(gas_particles=200, solid_fraction=0.05, tracers=4, tracer_mass=5.0, tracer_diameter=1.0,
+                           alpha=0.8, alpha_g=0.95, rescale=True, hcs_steps=2000, production_steps=4000,
+                           first_dump=10, frames=8, spacing="log", initial_ratio=1.0, rescale_every=500,
+                           thermo_every=500, min_distance=0.9, contact=model)
+    folder = tmp_path / "run"
+    driver.run_replica(setup, folder, seed=5)
+    out = tmp_path / "an"
+    assert main(["analyze", str(folder / "production.dump"), "--dt", str(model.dt), "--tracer-type", "2",
+                 "--mass", "5", "--thermo", str(folder / "production_thermo.dat"), "--out", str(out)]) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert res["dimension"] == 2 and res["trajectories"] == 4 and res["frames"] == 9
+    assert res["series"]["temperature_ratio"][0] == pytest.approx(1.0, abs=1e-6)   # tracers start at T_g
+    assert (out / "msd.png").exists()
