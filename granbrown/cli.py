@@ -61,16 +61,21 @@ def _cmd_theory(args):
 def _cmd_run(args):
     from . import plan as pl, results as rs, scene as sc
     from .engines import engine_class
+    from .parallel import barrier, is_root
     s = sc.load(args.scene)
     plan = pl.resolve(s)
     out = Path(args.out or Path("runs") / s.name)
     out.mkdir(parents=True, exist_ok=True)
-    print(f"scene {s.name!r} ({s.source}), engine {s.engine}, {len(s.points())} point(s) -> {out}")
-    print(_describe_plan(plan.as_dict()))
+    if is_root():
+        print(f"scene {s.name!r} ({s.source}), engine {s.engine}, {len(s.points())} point(s) -> {out}")
+        print(_describe_plan(plan.as_dict()))
     engine = engine_class(s.engine)(s, plan, out, progress=not args.quiet, resume=args.resume)
     start = time.perf_counter()
     point_results = engine.run()
     wall = time.perf_counter() - start
+    if not is_root():            # MPI: only rank 0 writes results; the others wait for it
+        barrier()
+        return
     results = rs.assemble(s, plan, s.engine, wall, point_results)
     paths = rs.write(results, out)
     from analysis.report import write_report
@@ -78,6 +83,7 @@ def _cmd_run(args):
     paths += [report, *figures]
     print(_summary_table(results))
     print(f"done in {wall:.2f} s; wrote " + ", ".join(str(p) for p in paths))
+    barrier()
 
 
 def _summary_table(results):

@@ -2,6 +2,10 @@
 are 4σ of the run's own standard error."""
 import json
 import math
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -108,15 +112,35 @@ def test_gas_follows_haffs_law(tmp_path):
     assert abs(rates.mean() - zeta0) < Z * err, (rates, zeta0)
 
 
+# tracers' mass 2·5 against 300 gas disks: 3 %, so the gas stays a bath
+TRACER_SCENE = """
+name = "md-test"
+engine = "md"
+[system]
+dimension = 2
+mass_ratio = 0.2
+alpha = 0.8
+alpha_g = 0.95
+[run]
+t_star_max = 8.0
+t_star_min = 0.02
+samples = 40
+spacing = "linear"
+[observe]
+quantities = ["temperature_ratio", "msd", "fourth_moment"]
+[md]
+gas_particles = 300
+solid_fraction = 0.05
+tracers = 2
+replicas = 10
+max_overlap = 0.02
+hcs_collisions = 10
+seed = 3
+"""
+
+
 def tracer_scene():
-    # tracers' mass 2·5 against 300 gas disks: 3 %, so the gas stays a bath
-    return sc.from_dict({
-        "name": "md-test", "engine": "md",
-        "system": {"dimension": 2, "mass_ratio": 0.2, "alpha": 0.8, "alpha_g": 0.95},
-        "run": {"t_star_max": 8.0, "t_star_min": 0.02, "samples": 40, "spacing": "linear"},
-        "observe": {"quantities": ["temperature_ratio", "msd", "fourth_moment"]},
-        "md": {"gas_particles": 300, "solid_fraction": 0.05, "tracers": 2, "replicas": 10,
-               "max_overlap": 0.02, "hcs_collisions": 10, "seed": 3}})
+    return sc.from_dict(tomllib.loads(TRACER_SCENE))
 
 
 @pytest.fixture(scope="module")
@@ -198,3 +222,22 @@ def test_bad_md_scenes(change, match):
                 data[table][k] = v
     with pytest.raises((SceneError, ValueError), match=match):
         sc.from_dict(data)
+
+
+def test_mpiexec_two_ranks_matches_serial(tracer_run, tmp_path):
+    serial, _ = tracer_run
+    scene = tmp_path / "scene.toml"
+    scene.write_text(TRACER_SCENE)
+    mpiexec = Path(sys.executable).parent / "mpiexec"
+    proc = subprocess.run([str(mpiexec), "-n", "2", sys.executable, "-m", "granbrown", "run", str(scene),
+                           "--out", str(tmp_path / "mpi"), "--quiet"], capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.count("done in") == 1                      # rank 0 alone reports
+    mpi = json.loads((tmp_path / "mpi" / "results.json").read_text())["points"][0]
+    a, b = serial.scalars, mpi["scalars"]
+    err = math.hypot(a["temperature_ratio_plateau_stderr"], b["temperature_ratio_plateau_stderr"])
+    assert abs(a["temperature_ratio_plateau"] - b["temperature_ratio_plateau"]) < Z * err
+    late = np.asarray(serial.series["t_star"]) > 4
+    d = np.asarray(serial.series["msd_reduced"])[late] - np.asarray(mpi["series"]["msd_reduced"])[late]
+    e = np.hypot(np.asarray(serial.series["msd_reduced_stderr"])[late], np.asarray(mpi["series"]["msd_reduced_stderr"])[late])
+    assert np.all(np.abs(d) < Z * e)

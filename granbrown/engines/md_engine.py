@@ -11,6 +11,7 @@ from .. import theory
 from ..errors import SceneError
 from ..md import fidelity
 from ..md.driver import MDSetup, run_replica
+from ..parallel import is_root
 from ..parameters import Parameters, check_range
 from ..scene import _int
 from .base import Engine, PointResult
@@ -129,10 +130,13 @@ class MDEngine(Engine):
             if not self.resume and (folder / "done.json").exists():
                 (folder / "done.json").unlink()
             records.append(run_replica(setup, folder, seed=o["seed"] * 100003 + 1000 * index + r + 1))
-            trajs.append(read_dump(folder / "production.dump", contact.dt, atom_type=2))
-            thermos.append(read_thermo(folder / "production_thermo.dat"))
+            if is_root():            # under mpiexec, rank 0 reads the dumps LAMMPS wrote
+                trajs.append(read_dump(folder / "production.dump", contact.dt, atom_type=2))
+                thermos.append(read_thermo(folder / "production_thermo.dat"))
             bar.update(1)
         bar.close()
+        if not is_root():
+            return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
         return self._results(p, pp, setup, n, records, trajs, thermos)
 
     def _results(self, p, pp, setup, n, records, trajs, thermos):
@@ -222,7 +226,7 @@ class _NoBar:
 
 
 def _progress(enabled, total, desc):
-    if not enabled:
+    if not enabled or not is_root():
         return _NoBar()
     from tqdm import tqdm
     return tqdm(total=total, desc=desc, unit="replica", dynamic_ncols=True)

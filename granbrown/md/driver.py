@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import GranbrownError
+from ..parallel import is_root
 from .fidelity import ContactModel
 from .lammps_loader import new_lammps
 
@@ -122,5 +123,6 @@ def run_replica(setup: MDSetup, folder: Path, seed: int):
     end = time.perf_counter()
     record = {"seed": seed, "gas_wall_s": mid - start, "production_wall_s": end - mid,
               "gas_check": gas_check, "production_check": prod_check, "setup": asdict(setup)}
-    done.write_text(json.dumps(record, default=float))
+    if is_root():
+        done.write_text(json.dumps(record, default=float))
     return record
