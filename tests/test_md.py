@@ -241,3 +241,14 @@ def test_mpiexec_two_ranks_matches_serial(tracer_run, tmp_path):
     d = np.asarray(serial.series["msd_reduced"])[late] - np.asarray(mpi["series"]["msd_reduced"])[late]
     e = np.hypot(np.asarray(serial.series["msd_reduced_stderr"])[late], np.asarray(mpi["series"]["msd_reduced_stderr"])[late])
     assert np.all(np.abs(d) < Z * e)
+
+
+def test_replicas_in_parallel_equal_replicas_in_turn(tracer_run, tmp_path):
+    # each replica depends on its seed only: 1 worker and one per core give the same numbers
+    parallel, _ = tracer_run
+    data = tomllib.loads(TRACER_SCENE)
+    data["md"]["workers"] = 1
+    scene = sc.from_dict(data)
+    serial = MDEngine(scene, pl.resolve(scene), tmp_path, progress=False).run()[0]
+    assert serial.series["temperature_ratio"] == parallel.series["temperature_ratio"]
+    assert serial.series["msd_reduced"] == parallel.series["msd_reduced"]

@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
@@ -11,7 +14,7 @@ from .. import theory
 from ..errors import SceneError
 from ..md import fidelity
 from ..md.driver import MDSetup, run_replica
-from ..parallel import is_root
+from ..parallel import is_root, world_size
 from ..parameters import Parameters, check_range
 from ..scene import _int
 from .base import Engine, PointResult
@@ -59,6 +62,7 @@ class MDEngine(Engine):
         "thermo_every": (500, lambda v: _int("md.thermo_every", v, 1)),
         "hcs_collisions": (20.0, _pos("md.hcs_collisions")),
         "seed": (1, lambda v: _int("md.seed", v, 1)),
+        "workers": (0, lambda v: _int("md.workers", v, 0)),    # replicas run at once; 0 = one per core
     }
 
     @classmethod
@@ -123,20 +127,19 @@ class MDEngine(Engine):
             frames=run["samples"], spacing=run["spacing"], initial_ratio=run["initial_temperature_ratio"],
             rescale_every=o["rescale_every"], thermo_every=o["thermo_every"], min_distance=0.9, contact=contact,
             start="lattice" if o["gas_particles"] >= LATTICE_START else "random")
-        records, trajs, thermos = [], [], []
-        bar = _progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}")
-        for r in range(o["replicas"]):
-            folder = self.out_dir / f"md_point_{index:02d}" / f"replica_{r:03d}"
-            if not self.resume and (folder / "done.json").exists():
+        folders = [self.out_dir / f"md_point_{index:02d}" / f"replica_{r:03d}" for r in range(o["replicas"])]
+        seeds = [o["seed"] * 100003 + 1000 * index + r + 1 for r in range(o["replicas"])]
+        for folder in folders:
+            if not self.resume and (folder / "done.json").exists() and is_root():
                 (folder / "done.json").unlink()
-            records.append(run_replica(setup, folder, seed=o["seed"] * 100003 + 1000 * index + r + 1))
-            if is_root():            # under mpiexec, rank 0 reads the dumps LAMMPS wrote
-                trajs.append(read_dump(folder / "production.dump", contact.dt, atom_type=2))
-                thermos.append(read_thermo(folder / "production_thermo.dat"))
-            bar.update(1)
+        bar = _progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}")
+        records = _run_replicas(setup, folders, seeds, o["workers"], bar)
         bar.close()
         if not is_root():
             return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
+        # rank 0 (or the only process) reads the dumps LAMMPS wrote
+        trajs = [read_dump(f / "production.dump", contact.dt, atom_type=2) for f in folders]
+        thermos = [read_thermo(f / "production_thermo.dat") for f in folders]
         return self._results(p, pp, setup, n, records, trajs, thermos)
 
     def _results(self, p, pp, setup, n, records, trajs, thermos):
@@ -198,6 +201,28 @@ class MDEngine(Engine):
         summary["epsilon_nominal"] = eps_nominal
         return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,
                            counters=counters, extra={"gas_history": gas, "contact_model": setup.contact.as_dict()})
+
+
+def _run_replicas(setup, folders, seeds, workers, bar):
+    """Replicas one after another (under mpiexec: LAMMPS splits each over the ranks), or
+    `workers` serial LAMMPS processes at once. Each replica depends only on its seed."""
+    if world_size() > 1:
+        workers = 1
+    workers = workers or os.cpu_count() or 1
+    workers = min(workers, len(folders))
+    if workers == 1:
+        records = []
+        for folder, seed in zip(folders, seeds):
+            records.append(run_replica(setup, folder, seed))
+            bar.update(1)
+        return records
+    ctx = multiprocessing.get_context("spawn")      # no fork after MPI was initialised here
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futures = [pool.submit(run_replica, setup, folder, seed) for folder, seed in zip(folders, seeds)]
+        for future in as_completed(futures):
+            future.result()
+            bar.update(1)
+        return [f.result() for f in futures]
 
 
 def _measured_cooling_rate(thermos, dt, rescaled):
