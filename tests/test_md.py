@@ -252,3 +252,44 @@ def test_replicas_in_parallel_equal_replicas_in_turn(tracer_run, tmp_path):
     serial = MDEngine(scene, pl.resolve(scene), tmp_path, progress=False).run()[0]
     assert serial.series["temperature_ratio"] == parallel.series["temperature_ratio"]
     assert serial.series["msd_reduced"] == parallel.series["msd_reduced"]
+
+
+KILL_SETUP = """
+from granbrown.md import driver, fidelity
+model = fidelity.contact_model(0.95, 0.8, 0.2, max_overlap=0.02)
+setup = driver.MDSetup(gas_particles=300, solid_fraction=0.05, tracers=3, tracer_mass=5.0, tracer_diameter=1.0,
+                       alpha=0.8, alpha_g=0.95, rescale=True, hcs_steps=2000, production_steps=400000,
+                       first_dump=10, frames=30, spacing="log", initial_ratio=1.0, rescale_every=500,
+                       thermo_every=500, min_distance=0.9, contact=model, restart_every=20000)
+"""
+
+
+def _frames(path):
+    text = Path(path).read_text().split("ITEM: TIMESTEP\n")[1:]
+    return [(int(f.split("\n", 1)[0]), f) for f in text]
+
+
+def test_kill_minus_9_then_resume_loses_and_duplicates_no_frame(tmp_path):
+    import signal
+    import time as _time
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    env = {}
+    exec(KILL_SETUP, env)
+    driver.run_replica(env["setup"], ref, seed=9)                       # uninterrupted
+    code = KILL_SETUP + f"driver.run_replica(setup, __import__('pathlib').Path({str(cut)!r}), seed=9)\n"
+    proc = subprocess.Popen([sys.executable, "-c", code])
+    deadline = _time.time() + 120
+    while not sorted(cut.glob("production.*.restart")) and _time.time() < deadline and proc.poll() is None:
+        _time.sleep(0.05)
+    _time.sleep(0.3)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (cut / "done.json").exists(), "the run finished before it could be killed"
+    latest = max(int(f.name.split(".")[1]) for f in cut.glob("production.*.restart"))
+    record = driver.run_replica(env["setup"], cut, seed=9, resume=True)
+    assert record["resumed"]
+    a, b = _frames(ref / "production.dump"), _frames(cut / "production.dump")
+    assert [s for s, _ in a] == [s for s, _ in b]                       # same steps, none lost, none twice
+    assert all(fa == fb for (s, fa), (_, fb) in zip(a, b) if s <= latest)   # before the restart: as written
+    hist = read_thermo(cut / "production_thermo.dat")["TimeStep"]
+    assert np.all(np.diff(hist) > 0) and hist[-1] == read_thermo(ref / "production_thermo.dat")["TimeStep"][-1]

@@ -119,21 +119,23 @@ class MDEngine(Engine):
             t_max = float(theory.time_from_t_star(run["t_star_max"], p, n, 1.0))
         t_min = (run["t_star_min"] or run["t_star_max"] * 1e-3) / rate
         mean_free_time = 1 / float(theory.fokker_planck.gas_collision_frequency(p, n, 1.0))
+        production_steps = int(math.ceil(t_max / contact.dt))
         setup = MDSetup(
             gas_particles=o["gas_particles"], solid_fraction=o["solid_fraction"], tracers=o["tracers"],
             tracer_mass=1 / p.mass_ratio, tracer_diameter=p.size_ratio, alpha=p.alpha, alpha_g=p.alpha_g,
             rescale=o["rescale"], hcs_steps=int(math.ceil(o["hcs_collisions"] * mean_free_time / contact.dt)),
-            production_steps=int(math.ceil(t_max / contact.dt)), first_dump=max(1, int(t_min / contact.dt)),
+            production_steps=production_steps, first_dump=max(1, int(t_min / contact.dt)),
             frames=run["samples"], spacing=run["spacing"], initial_ratio=run["initial_temperature_ratio"],
             rescale_every=o["rescale_every"], thermo_every=o["thermo_every"], min_distance=0.9, contact=contact,
-            start="lattice" if o["gas_particles"] >= LATTICE_START else "random")
+            start="lattice" if o["gas_particles"] >= LATTICE_START else "random",
+            restart_every=o["thermo_every"] * max(1, production_steps // (20 * o["thermo_every"])))
         folders = [self.out_dir / f"md_point_{index:02d}" / f"replica_{r:03d}" for r in range(o["replicas"])]
         seeds = [o["seed"] * 100003 + 1000 * index + r + 1 for r in range(o["replicas"])]
         for folder in folders:
             if not self.resume and (folder / "done.json").exists() and is_root():
                 (folder / "done.json").unlink()
         bar = _progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}")
-        records = _run_replicas(setup, folders, seeds, o["workers"], bar)
+        records = _run_replicas(setup, folders, seeds, o["workers"], bar, self.resume)
         bar.close()
         if not is_root():
             return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
@@ -203,7 +205,7 @@ class MDEngine(Engine):
                            counters=counters, extra={"gas_history": gas, "contact_model": setup.contact.as_dict()})
 
 
-def _run_replicas(setup, folders, seeds, workers, bar):
+def _run_replicas(setup, folders, seeds, workers, bar, resume):
     """Replicas one after another (under mpiexec: LAMMPS splits each over the ranks), or
     `workers` serial LAMMPS processes at once. Each replica depends only on its seed."""
     if world_size() > 1:
@@ -213,12 +215,12 @@ def _run_replicas(setup, folders, seeds, workers, bar):
     if workers == 1:
         records = []
         for folder, seed in zip(folders, seeds):
-            records.append(run_replica(setup, folder, seed))
+            records.append(run_replica(setup, folder, seed, resume))
             bar.update(1)
         return records
     ctx = multiprocessing.get_context("spawn")      # no fork after MPI was initialised here
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = [pool.submit(run_replica, setup, folder, seed) for folder, seed in zip(folders, seeds)]
+        futures = [pool.submit(run_replica, setup, folder, seed, resume) for folder, seed in zip(folders, seeds)]
         for future in as_completed(futures):
             future.result()
             bar.update(1)

@@ -41,6 +41,7 @@ class MDSetup:
     min_distance: float
     contact: ContactModel
     start: str = "random"     # "lattice" for large gases (N = M², no slow overlap-free insertion)
+    restart_every: int = 0    # production restart files every so many steps (0: none)
 
     @property
     def box_length(self):
@@ -101,8 +102,56 @@ def gas_state_check(lmp, particles_per_cell=20):
             "density_ratio": float(counts.var() / counts.mean())}
 
 
-def run_replica(setup: MDSetup, folder: Path, seed: int):
-    """Stage 1 (gas → HCS) and stages 2–3 (tracers, production) of one replica."""
+def _step_of(restart_file: Path) -> int:
+    return int(restart_file.name.split(".")[1])
+
+
+def _trim_dump(path: Path, last_step: int):
+    """Keep the frames at steps ≤ last_step, each step once (first copy)."""
+    if not path.exists():
+        return
+    keep, seen, frame, step = [], set(), [], None
+    with path.open() as fh:
+        for line in fh:
+            if line.startswith("ITEM: TIMESTEP"):
+                if frame and step is not None and step <= last_step and step not in seen:
+                    keep += frame
+                    seen.add(step)
+                frame, step = [line], None
+                continue
+            if step is None and frame and len(frame) == 1:
+                step = int(line)
+            frame.append(line)
+    if frame and step is not None and step <= last_step and step not in seen:
+        keep += frame
+    path.write_text("".join(keep))
+
+
+def _trim_history(path: Path, last_step: int):
+    """Keep the history rows at steps ≤ last_step, each step once; header once."""
+    if not path.exists():
+        return
+    lines, seen, header = path.read_text().splitlines(True), set(), []
+    rows = []
+    for line in lines:
+        if line.startswith("#"):
+            if line not in header:
+                header.append(line)
+            continue
+        step = int(line.split()[0])
+        if step <= last_step and step not in seen:
+            seen.add(step)
+            rows.append(line)
+    path.write_text("".join(header + rows))
+
+
+def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
+    """Stage 1 (gas → HCS) and stages 2–3 (tracers, production) of one replica.
+
+    With resume, a replica whose production was interrupted (even by kill -9) continues from
+    its latest restart file: dump frames and history rows after it are dropped first, and
+    the continued run appends; frames before it are kept as written.
+    """
     folder.mkdir(parents=True, exist_ok=True)
     done = folder / "done.json"
     if done.exists():
@@ -110,19 +159,40 @@ def run_replica(setup: MDSetup, folder: Path, seed: int):
     c = setup.contact
     common = dict(alpha_g=setup.alpha_g, kn=c.kn, dt=c.dt, skin=0.5, T0=1.0, rescale=setup.rescale,
                   rescale_every=setup.rescale_every, thermo_every=setup.thermo_every, inputs=inputs_folder())
-    start = time.perf_counter()
-    gas_check = _run_stage("gas", folder, _vars(
-        N=setup.gas_particles, phi=setup.solid_fraction, seed=seed, steps=setup.hcs_steps, start=setup.start,
-        prefix=folder / "gas", **common), "gas_hcs.in")
-    mid = time.perf_counter()
-    prod_check = _run_stage("production", folder, _vars(
+    production = dict(
         restart=folder / "gas.restart", K=setup.tracers, M=setup.tracer_mass, sigma=setup.tracer_diameter,
         alpha=setup.alpha, seed=seed + 7919, steps=setup.production_steps, first_dump=setup.first_dump,
         frames=setup.frames, spacing=setup.spacing, ratio0=setup.initial_ratio, min_distance=setup.min_distance,
-        prefix=folder / "production", **common), "production.in")
+        restart_every=setup.restart_every, prefix=folder / "production", **common)
+    restarts = sorted(folder.glob("production.*.restart"), key=_step_of)
+    start = time.perf_counter()
+    if resume and restarts and (folder / "gas.restart").exists():
+        latest = restarts[-1]
+        if is_root():
+            _trim_dump(folder / "production.dump", _step_of(latest))
+            _trim_history(folder / "production_thermo.dat", _step_of(latest))
+        gas_check = json.loads((folder / "gas_check.json").read_text())
+        mid = time.perf_counter()
+        prod_check = _run_stage("production", folder, _vars(resume=1, resume_from=latest, **production),
+                                "production.in")
+    else:
+        for old in restarts:
+            old.unlink()
+        gas_check = _run_stage("gas", folder, _vars(
+            N=setup.gas_particles, phi=setup.solid_fraction, seed=seed, steps=setup.hcs_steps, start=setup.start,
+            prefix=folder / "gas", **common), "gas_hcs.in")
+        if is_root():
+            (folder / "gas_check.json").write_text(json.dumps(gas_check))
+        mid = time.perf_counter()
+        prod_check = _run_stage("production", folder, _vars(**production), "production.in")
     end = time.perf_counter()
-    record = {"seed": seed, "gas_wall_s": mid - start, "production_wall_s": end - mid,
-              "gas_check": gas_check, "production_check": prod_check, "setup": asdict(setup)}
+    if is_root():
+        _trim_dump(folder / "production.dump", setup.production_steps)     # one copy of every frame
+        _trim_history(folder / "production_thermo.dat", setup.production_steps)
+        for old in folder.glob("production.*.restart"):
+            old.unlink()
+    record = {"seed": seed, "gas_wall_s": mid - start, "production_wall_s": end - mid, "resumed": bool(
+        resume and restarts), "gas_check": gas_check, "production_check": prod_check, "setup": asdict(setup)}
     if is_root():
         done.write_text(json.dumps(record, default=float))
     return record
