@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import observables as obs
-from .dumps import DumpError, infer_dimension, read_dump, read_thermo
+from .dumps import DumpError, infer_dimension, per_atom_samples, read_dump, read_thermo
 
 
 class TracerEnsemble:
@@ -35,9 +35,7 @@ class TracerEnsemble:
         if d not in (2, 3):
             raise DumpError(f"dimension must be 2 or 3; got {d}")
         mass = 1.0 if self.mass is None else float(self.mass)
-        v2 = np.concatenate([np.sum(t.velocities[..., :d] ** 2, axis=-1).T for t in trajs])
-        r2 = np.concatenate([np.sum((t.positions[..., :d] - t.positions[:1, :, :d]) ** 2, axis=-1).T
-                             for t in trajs])
+        v2, r2 = per_atom_samples(trajs, d)
         counts = np.ones(v2.shape[0])
         series = {"step": steps.tolist(), "time": (steps * self.dt).tolist()}
         for name, sums, est in (("msd", {"r2": r2}, lambda m: m["r2"]),

@@ -94,12 +94,13 @@ def infer_dimension(traj: Trajectory) -> int:
     return 2 if np.ptp(z) == 0 and np.all(vz == 0) else 3
 
 
-def tracer_sums(traj: Trajectory, d: int):
-    """Per-frame sums over atoms of |v|², |v|⁴ and |r(t) − r(0)|² (the ensemble inputs)."""
-    v2 = np.sum(traj.velocities[..., :d] ** 2, axis=-1)
-    dr = traj.positions[..., :d] - traj.positions[:1, :, :d]
-    r2 = np.sum(dr**2, axis=-1)
-    return {"v2": v2.sum(axis=1), "v4": (v2**2).sum(axis=1), "r2": r2.sum(axis=1)}, traj.positions.shape[1]
+def per_atom_samples(trajs, d: int):
+    """|v|² and |r(t) − r(0)|² of every atom of every trajectory: arrays (atoms, frames).
+
+    Each atom is then one batch of the ensemble jackknife (tracers are independent)."""
+    v2 = np.concatenate([np.sum(t.velocities[..., :d] ** 2, axis=-1).T for t in trajs])
+    r2 = np.concatenate([np.sum((t.positions[..., :d] - t.positions[:1, :, :d]) ** 2, axis=-1).T for t in trajs])
+    return v2, r2
 
 
 def read_thermo(path):

@@ -150,7 +150,7 @@ def test_uniform_start_relaxes_to_gaussian(tmp_path):
                  observe=("temperature_ratio", "fourth_moment"))[0]
     s = r.series
     # uniform cube: d⟨v⁴⟩/((d+2)⟨v²⟩²) = (3/5)(1/5·3 + 6/9) = 0.76
-    within(s["fourth_moment"][0], s["fourth_moment_stderr"][0], 0.76, 0.01)
+    within(s["fourth_moment"][0], s["fourth_moment_stderr"][0], 0.76)
     within(s["fourth_moment"][-1], s["fourth_moment_stderr"][-1], 1.0)
     p = theory_point(r)
     within(s["temperature_ratio"], s["temperature_ratio_stderr"],

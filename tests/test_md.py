@@ -159,7 +159,9 @@ def test_tracer_temperature_relaxes_to_theory(tracer_run):
     pm = p.replace(mass_ratio=p.mass_ratio * theory.epsilon(p) / sc_["epsilon_measured"])
     assert abs(sc_["temperature_ratio_plateau"] - fm.hcs_temperature_ratio(pm, "sonine")) \
         < Z * sc_["temperature_ratio_plateau_stderr"]
-    assert abs(s["temperature_ratio"][0] - 1.0) < Z * s["temperature_ratio_stderr"][0] + 0.05
+    # the whole relaxation, not only the plateau, within 4σ of the finite-Δ theory
+    ref = fm.temperature_ratio_relaxation(s["t_star"], pm, "sonine")
+    assert np.all(np.abs(np.asarray(s["temperature_ratio"]) - ref) < Z * np.asarray(s["temperature_ratio_stderr"]))
 
 
 def test_msd_ballistic_then_diffusive(tracer_run):

@@ -8,7 +8,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
-from analysis.dumps import read_dump, read_thermo
+from analysis.dumps import per_atom_samples, read_dump, read_thermo
 from analysis.ensemble import tracer_series
 from .. import theory
 from ..errors import SceneError
@@ -166,9 +166,7 @@ class MDEngine(Engine):
         v0 = math.sqrt(p.a / (1 - eps_measured) * 2 * p.mass_ratio)    # at T_g = 1
         kappa = rate / v0
         # batches: single tracer trajectories (tracers of one gas are independent to O(K/N))
-        v2 = np.concatenate([np.sum(t.velocities[..., :d] ** 2, axis=-1).T for t in trajs])
-        r2 = np.concatenate([np.sum((t.positions[..., :d] - t.positions[:1, :, :d]) ** 2, axis=-1).T
-                             for t in trajs])
+        v2, r2 = per_atom_samples(trajs, d)
         sums, counts = {"v2": v2, "v4": v2**2, "r2": r2}, np.ones(v2.shape[0])
         keep = t_star > 0
         series, scalars = tracer_series({k: v[:, keep] for k, v in sums.items()}, counts, d=d,
