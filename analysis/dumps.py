@@ -6,6 +6,7 @@ mass as 1 (masses come from the run's own records instead), and needs dt for tim
 """
 from __future__ import annotations
 
+import operator
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,14 +35,103 @@ class Trajectory:
         return self.steps.shape[0]
 
 
-def read_dump(path, dt, atom_type=None) -> Trajectory:
-    """Read a `custom` dump with id type xu yu zu vx vy vz; keep atoms of `atom_type` (or all)."""
-    import MDAnalysis as mda
+COLUMNS = ("id", "type", "xu", "yu", "zu", "vx", "vy", "vz")
+HEADER_LINES = 9          # ITEM: TIMESTEP, step, ITEM: NUMBER OF ATOMS, n, ITEM: BOX BOUNDS, 3 bounds, ITEM: ATOMS
+
+
+def read_dump(path, dt, atom_type=None, fast=True) -> Trajectory:
+    """Read a `custom` dump with id type xu yu zu vx vy vz; keep atoms of `atom_type` (or all).
+
+    A dump with the same atoms in every frame and exactly these columns is parsed in chunks
+    of frames by numpy's C reader, in float64 (MDAnalysis gives float32 and is ~5x slower
+    here); any other dump goes through MDAnalysis.
+    """
     path = Path(path)
     if not path.is_file():
         raise DumpError(f"{path}: no such dump file")
     if not dt or dt <= 0:
         raise DumpError(f"{path}: a time step dt > 0 is needed to turn dump steps into times; got {dt!r}")
+    if fast and _regular_layout(path):
+        return _read_regular(path, dt, atom_type)
+    return _read_mdanalysis(path, dt, atom_type)
+
+
+def _regular_layout(path):
+    with open(path) as fh:
+        head = [fh.readline() for _ in range(HEADER_LINES)]
+    return (head[0].startswith("ITEM: TIMESTEP") and head[2].startswith("ITEM: NUMBER OF ATOMS")
+            and head[4].startswith("ITEM: BOX BOUNDS") and head[8].split()[2:] == list(COLUMNS))
+
+
+def _line_blocks(path, size=1 << 26):
+    """The file's lines (bytes), in lists of about `size` bytes: memory stays flat."""
+    with open(path, "rb") as fh:
+        rest = b""
+        while block := fh.read(size):
+            lines = (rest + block).split(b"\n")
+            rest = lines.pop()
+            yield lines
+        if rest:
+            yield [rest]
+
+
+def _read_regular(path, dt, atom_type):
+    with open(path) as fh:
+        head = [fh.readline() for _ in range(4)]
+    n = int(head[3])
+    block = HEADER_LINES + n
+    types = np.array([line.split()[1] for line in _first_frame_atoms(path, n)])
+    steps, data, pending, frame = [], [], [], 0
+    for lines in _line_blocks(path):
+        pending += lines
+        complete = len(pending) // block
+        n_lines = complete * block
+        if complete == 0:
+            continue
+        heads, counts = pending[0:n_lines:block], pending[3:n_lines:block]
+        bad = [k for k, (h, c) in enumerate(zip(heads, counts)) if not h.startswith(b"ITEM: TIMESTEP") or int(c) != n]
+        if bad:
+            raise DumpError(f"{path}: frame {frame + bad[0]} is corrupted or has another atom count")
+        steps += [int(x) for x in pending[1:n_lines:block]]
+        rows = np.arange(n_lines).reshape(complete, block)[:, HEADER_LINES:].ravel()
+        atoms = operator.itemgetter(*rows)(pending) if rows.size > 1 else [pending[rows[0]]]
+        try:                       # id and the six kinematic columns; the type is read once
+            values = np.loadtxt(atoms, usecols=(0, 2, 3, 4, 5, 6, 7), ndmin=2)
+        except ValueError as err:
+            raise DumpError(f"{path}: unreadable atom line in frames {frame}..{frame + complete - 1} "
+                            f"({err})") from None
+        data.append(values.reshape(complete, n, 7))
+        pending = pending[n_lines:]
+        frame += complete
+    if any(line.strip() for line in pending):
+        warnings.warn(f"{path}: dropped a partly written last frame {frame}")
+    if not data:
+        raise DumpError(f"{path}: no complete frame")
+    data = np.concatenate(data)
+    if np.any(data[:, :, 0] != data[:1, :, 0]):
+        raise DumpError(f"{path}: atoms change order between frames (write the dump with dump_modify sort id)")
+    order = np.argsort(data[0, :, 0], kind="stable")
+    data, types = data[:, order], types[order]
+    keep = slice(None) if atom_type is None else types == str(atom_type)
+    data, types = data[:, keep], types[keep]
+    if data.shape[1] == 0:
+        raise DumpError(f"{path}: no atoms of type {atom_type}")
+    steps = np.asarray(steps)
+    if np.any(np.diff(steps) <= 0):
+        raise DumpError(f"{path}: time steps do not increase (frame {int(np.argmin(np.diff(steps))) + 1})")
+    return Trajectory(path=str(path), steps=steps, times=steps * dt, ids=data[0, :, 0].astype(int),
+                      types=types, positions=data[:, :, 1:4], velocities=data[:, :, 4:7])
+
+
+def _first_frame_atoms(path, n):
+    with open(path) as fh:
+        for _ in range(HEADER_LINES):
+            fh.readline()
+        return [fh.readline() for _ in range(n)]
+
+
+def _read_mdanalysis(path, dt, atom_type) -> Trajectory:
+    import MDAnalysis as mda
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)      # "Guessed all Masses to 1.0"

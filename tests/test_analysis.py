@@ -146,3 +146,19 @@ def test_analyze_command_on_a_real_md_dump(tmp_path):
     assert res["dimension"] == 2 and res["trajectories"] == 4 and res["frames"] == 9
     assert res["series"]["temperature_ratio"][0] == pytest.approx(1.0, abs=1e-6)   # tracers start at T_g
     assert (out / "msd.png").exists()
+
+
+def test_fast_reader_agrees_with_mdanalysis(tmp_path):
+    rng = np.random.default_rng(7)
+    steps = np.array([0, 5, 9, 40])
+    pos = rng.uniform(0, 50, size=(4, 6, 3))
+    vel = rng.normal(size=(4, 6, 3))
+    types = np.array([1, 2, 2, 1, 2, 1])
+    dump = write_dump(tmp_path / "mix.dump", steps, pos, vel, types=types)
+    fast, slow = read_dump(dump, 0.1, 2), read_dump(dump, 0.1, 2, fast=False)
+    assert np.array_equal(fast.steps, slow.steps) and np.array_equal(fast.ids, slow.ids)
+    np.testing.assert_allclose(fast.velocities, slow.velocities, rtol=1e-6)
+    # MDAnalysis shifts positions by the box origin (z: -0.5) and keeps float32
+    np.testing.assert_allclose(fast.positions[..., :2], slow.positions[..., :2], rtol=1e-6)
+    np.testing.assert_allclose(fast.positions[1:] - fast.positions[:1], slow.positions[1:] - slow.positions[:1],
+                               atol=1e-4)
