@@ -148,3 +148,45 @@ def scene_figures(results, out_dir):
     paths = [series_figure(results, k, out_dir) for k in PANELS] + [velocity_figure(results, out_dir)]
     paths += [sweep_figure(results, k, out_dir) for k in SWEEP_PANELS]
     return [p for p in paths if p is not None]
+
+
+#: parameters that define "the same point" across engines (φ only changes the time map)
+SAME_POINT = ("dimension", "mass_ratio", "alpha", "alpha_g", "size_ratio")
+
+
+def overlay_figures(results_list, out_dir):
+    """Series of several engines on the same axes, for the points they share, with the FP theory."""
+    paths = []
+    for key, (ylabel, curve, logy) in PANELS.items():
+        groups = {}
+        for results in results_list:
+            for pt in results["points"]:
+                if pt["series"].get(key) and pt["series"].get("t_star"):
+                    ident = tuple(pt["parameters"][k] for k in SAME_POINT)
+                    groups.setdefault(ident, []).append((results, pt))
+        shared = {ident: members for ident, members in groups.items()
+                  if len({r["engine"] + r["scene"]["name"] for r, _ in members}) > 1}
+        if not shared:
+            continue
+        fig, ax = plt.subplots(figsize=(6.4, 4.6))
+        for i, (ident, members) in enumerate(sorted(shared.items())):
+            params = dict(zip(SAME_POINT, ident))
+            for j, (results, pt) in enumerate(members):
+                s = pt["series"]
+                x = np.asarray(s["t_star"], dtype=float)
+                ax.errorbar(x, s[key], yerr=s.get(key + "_stderr"), fmt="os^v"[j % 4], ms=3, capsize=2,
+                            color=f"C{(i * len(members) + j) % 10}",
+                            label=f"{results['engine']} ({results['scene']['name']}), α={params['alpha']:g}")
+            if curve is not None:
+                p = Parameters(**params)
+                xs = np.geomspace(min(min(pt["series"]["t_star"]) for _, pt in members),
+                                  max(max(pt["series"]["t_star"]) for _, pt in members), 150)
+                ax.plot(xs, curve(xs, p, members[0][0]["scene"]["run"]["initial_temperature_ratio"]), "k-", lw=1)
+        ax.set_xscale("log")
+        if logy:
+            ax.set_yscale("log")
+        ax.set_xlabel(r"$t^*$")
+        ax.set_ylabel(ylabel)
+        ax.set_title("engines compared at the same point (line: FP theory)", fontsize=9)
+        paths.append(_save(fig, ax, Path(out_dir) / f"overlay_{key}.png"))
+    return paths

@@ -2,7 +2,7 @@
 import json
 from pathlib import Path
 
-from .figures import scene_figures
+from .figures import overlay_figures, scene_figures
 
 #: simulation scalar → theory entries it is compared with (level labels in the table)
 COMPARISONS = {
@@ -32,11 +32,15 @@ def comparison_rows(results):
     return rows
 
 
-def write_report(folder):
-    """Regenerate the figures of `folder`/results.json and write `folder`/report.md."""
+def write_report(folder, compare=()):
+    """Regenerate the figures of `folder`/results.json and write `folder`/report.md; with
+    `compare` (other results folders), also overlay the points the engines share."""
     folder = Path(folder)
     results = json.loads((folder / "results.json").read_text())
     figures = scene_figures(results, folder)
+    if compare:
+        others = [json.loads((Path(c) / "results.json").read_text()) for c in compare]
+        figures += overlay_figures([results, *others], folder)
     plan = results["plan"]
     lines = [f"# {results['scene']['name']} ({results['engine']})", "",
              results["scene"].get("description", ""), "",

@@ -99,9 +99,10 @@ def _cmd_report(args):
     from analysis.report import write_report
     from .errors import GranbrownError
     folder = Path(args.folder)
-    if not (folder / "results.json").is_file():
-        raise GranbrownError(f"no results.json in {folder}")
-    path, figures = write_report(folder)
+    for f in [folder, *map(Path, args.compare)]:
+        if not (f / "results.json").is_file():
+            raise GranbrownError(f"no results.json in {f}")
+    path, figures = write_report(folder, args.compare)
     print(f"wrote {path} and {len(figures)} figure(s)")
 
 
@@ -176,6 +177,8 @@ def build_parser():
     an.set_defaults(func=_cmd_analyze)
     rep = sub.add_parser("report", help="figures and a Markdown report from a results folder")
     rep.add_argument("folder")
+    rep.add_argument("--compare", nargs="+", default=[], metavar="DIR",
+                     help="other results folders: overlay the points both ran (e.g. MD against DSMC)")
     rep.set_defaults(func=_cmd_report)
     return parser
 

@@ -138,3 +138,15 @@ def test_report_regenerates_figures_and_table(tmp_path):
     assert "| alpha=0.5 | temperature_ratio_plateau | temperature_ratio_sonine |" in text
     assert (out / "temperature_ratio_plateau_vs_alpha.png").exists()
     assert main(["report", str(tmp_path)]) == 2          # no results.json there
+
+
+def test_report_overlays_engines_at_shared_points(tmp_path):
+    body = ('[system]\ndimension = 3\nmass_ratio = 0.01\nalpha = 0.7\nalpha_g = 0.99\n[run]\ntrajectories = 500\n'
+            't_star_max = 5.0\nsamples = 8\n[observe]\nquantities = ["temperature_ratio"]\n')
+    for engine in ("dsmc", "theory"):
+        (tmp_path / f"{engine}.toml").write_text(f'name = "{engine}-scene"\nengine = "{engine}"\n' + body)
+        assert main(["run", str(tmp_path / f"{engine}.toml"), "--out", str(tmp_path / engine), "--quiet"]) == 0
+    assert main(["report", str(tmp_path / "dsmc"), "--compare", str(tmp_path / "theory")]) == 0
+    assert (tmp_path / "dsmc" / "overlay_temperature_ratio.png").stat().st_size > 10_000
+    assert "overlay_temperature_ratio.png" in (tmp_path / "dsmc" / "report.md").read_text()
+    assert main(["report", str(tmp_path / "dsmc"), "--compare", str(tmp_path / "nowhere")]) == 2
