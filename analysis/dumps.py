@@ -94,7 +94,7 @@ def _read_regular(path, dt, atom_type):
             raise DumpError(f"{path}: frame {frame + bad[0]} is corrupted or has another atom count")
         steps += [int(x) for x in pending[1:n_lines:block]]
         rows = np.arange(n_lines).reshape(complete, block)[:, HEADER_LINES:].ravel()
-        atoms = operator.itemgetter(*rows)(pending) if rows.size > 1 else [pending[rows[0]]]
+        atoms = operator.itemgetter(*rows.tolist())(pending) if rows.size > 1 else [pending[int(rows[0])]]
         try:                       # id and the six kinematic columns; the type is read once
             values = np.loadtxt(atoms, usecols=(0, 2, 3, 4, 5, 6, 7), ndmin=2)
         except ValueError as err:
@@ -110,10 +110,12 @@ def _read_regular(path, dt, atom_type):
     data = np.concatenate(data)
     if np.any(data[:, :, 0] != data[:1, :, 0]):
         raise DumpError(f"{path}: atoms change order between frames (write the dump with dump_modify sort id)")
-    order = np.argsort(data[0, :, 0], kind="stable")
-    data, types = data[:, order], types[order]
-    keep = slice(None) if atom_type is None else types == str(atom_type)
-    data, types = data[:, keep], types[keep]
+    if np.any(np.diff(data[0, :, 0]) < 0):              # sorted by id unless written unsorted
+        order = np.argsort(data[0, :, 0], kind="stable")
+        data, types = data[:, order], types[order]
+    if atom_type is not None and np.any(types != str(atom_type)):
+        keep = types == str(atom_type)
+        data, types = data[:, keep], types[keep]
     if data.shape[1] == 0:
         raise DumpError(f"{path}: no atoms of type {atom_type}")
     steps = np.asarray(steps)
