@@ -190,3 +190,24 @@ def overlay_figures(results_list, out_dir):
         ax.set_title("engines compared at the same point (line: FP theory)", fontsize=9)
         paths.append(_save(fig, ax, Path(out_dir) / f"overlay_{key}.png"))
     return paths
+
+
+def trajectory_figures(results, out_dir):
+    """MSD, temperature and T/T_g against time from a TracerEnsemble's results."""
+    s = results["series"]
+    t = np.asarray(s["time"])
+    paths = []
+    for key, ylabel, logy in (("msd", "MSD", True), ("temperature", "tracer temperature", False),
+                              ("temperature_ratio", "T/T_g", False)):
+        if key not in s:
+            continue
+        fig, ax = plt.subplots(figsize=(6.4, 4.6))
+        sel = t > 0 if logy else slice(None)
+        ax.errorbar(t[sel], np.asarray(s[key])[sel], yerr=np.asarray(s[key + "_stderr"])[sel], fmt="o-", ms=3,
+                    label=f"{results['trajectories']} trajectories from {len(results['dumps'])} dump(s)")
+        ax.set_xscale("log" if logy else "linear")
+        ax.set_yscale("log" if logy else "linear")
+        ax.set_xlabel("time")
+        ax.set_ylabel(ylabel)
+        paths.append(_save(fig, ax, Path(out_dir) / f"{key}.png"))
+    return paths

@@ -107,35 +107,14 @@ def _cmd_report(args):
 
 
 def _cmd_analyze(args):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
     from analysis.analyze import TracerEnsemble
+    from analysis.figures import trajectory_figures
     from .results import _clean
     ens = TracerEnsemble(args.dumps, args.dt, args.tracer_type, args.mass, args.dimension, args.thermo).run()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(_clean(ens.results), indent=1))
-    s = ens.results["series"]
-    t = np.asarray(s["time"])
-    written = [out / "results.json"]
-    for key, ylabel, logy in (("msd", "MSD", True), ("temperature", "tracer temperature", False),
-                              ("temperature_ratio", "T/T_g", False)):
-        if key not in s:
-            continue
-        fig, ax = plt.subplots(figsize=(6.4, 4.6))
-        sel = t > 0 if logy else slice(None)
-        ax.errorbar(t[sel], np.asarray(s[key])[sel], yerr=np.asarray(s[key + "_stderr"])[sel], fmt="o-", ms=3)
-        ax.set_xscale("log" if logy else "linear")
-        ax.set_yscale("log" if logy else "linear")
-        ax.set_xlabel("time")
-        ax.set_ylabel(ylabel)
-        ax.set_title(f"{ens.results['trajectories']} trajectories from {len(args.dumps)} dump(s)", fontsize=9)
-        fig.tight_layout()
-        fig.savefig(out / f"{key}.png", dpi=110)
-        plt.close(fig)
-        written.append(out / f"{key}.png")
+    written = [out / "results.json", *trajectory_figures(ens.results, out)]
     if not ens.results["mass_given"]:
         print("note: --mass not given; temperatures assume mass 1 (dump masses are not the real ones)")
     print(f"{ens.results['trajectories']} trajectories, {ens.results['frames']} frames, d = "

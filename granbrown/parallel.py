@@ -2,7 +2,7 @@
 domain across the ranks; only rank 0 writes files and prints)."""
 import os
 
-_RANK_VARIABLES = ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "MPI_LOCALRANKID")
+_RANK_VARIABLES = ("PMI_RANK", "OMPI_COMM_WORLD_RANK")          # world ranks (MPICH, Open MPI)
 
 
 def rank() -> int:

@@ -33,6 +33,15 @@ def assemble(scene, plan, engine_name, wall_time, point_results):
     })
 
 
+def write_rows(rows, path):
+    """A list of equal-keyed dicts as one CSV table (the studies' output)."""
+    with Path(path).open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
 def write(results, out_dir):
     """Write results.json and series_XX.csv (columns = the point's series of equal length)."""
     out = Path(out_dir)

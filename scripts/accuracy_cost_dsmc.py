@@ -7,7 +7,6 @@ printed beside it). Writes CSV and PNG:
     python scripts/accuracy_cost_dsmc.py --out runs/accuracy_cost_dsmc [--quick]
 """
 import argparse
-import csv
 import tempfile
 import time
 from pathlib import Path
@@ -19,6 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from granbrown import plan as pl, scene as sc  # noqa: E402
 from granbrown.engines.dsmc.engine import DSMCEngine  # noqa: E402
+from granbrown.results import write_rows  # noqa: E402
 
 SYSTEM = dict(dimension=3, mass_ratio=0.01, alpha=0.5, alpha_g=0.99)
 
@@ -65,10 +65,7 @@ def main():
         print(f"{method:26s} {knob}={value:<8g} N={n:<8d} wall {wall:8.2f} s  "
               f"T_inf {row['T_inf']:.5f} ± {row['T_inf_stderr']:.5f} (err {row['T_error']:+.5f})  "
               f"D* {row['D_star']:.5f} ± {row['D_star_stderr']:.5f} (err vs 1/2 {row['D_error']:+.5f})", flush=True)
-    with (out / "accuracy_cost_dsmc.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_rows(rows, out / "accuracy_cost_dsmc.csv")
     plot(rows, out / "accuracy_cost_dsmc.png")
     print(f"wrote {out / 'accuracy_cost_dsmc.csv'} and {out / 'accuracy_cost_dsmc.png'}")
 

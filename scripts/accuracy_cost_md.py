@@ -8,7 +8,6 @@ on 2 cores. The reference is the finite-Δ theory at the cooling rate each run m
     python scripts/accuracy_cost_md.py --out runs/accuracy_cost_md [--replicas 16]
 """
 import argparse
-import csv
 import tempfile
 import time
 from pathlib import Path
@@ -19,6 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from granbrown import plan as pl, scene as sc, theory  # noqa: E402
+from granbrown.results import write_rows  # noqa: E402
 from granbrown.engines.md_engine import MDEngine  # noqa: E402
 from granbrown.parameters import Parameters  # noqa: E402
 from granbrown.theory import finite_mass as fm  # noqa: E402
@@ -56,7 +56,7 @@ def main():
         r, wall = run_once(md, args.replicas, seed=200 + i)
         s = r.scalars
         p = Parameters(**r.parameters)
-        pm = p.replace(mass_ratio=p.mass_ratio * theory.epsilon(p) / s["epsilon_measured"])
+        pm = theory.at_epsilon(p, s["epsilon_measured"])
         t_ref, d_ref = fm.hcs_temperature_ratio(pm, "sonine"), fm.reduced_diffusion_maxwell(pm)
         row = {"knob": knob, "value": value, "wall_s": wall, "trajectories": r.counters["trajectories"],
                "production_steps": r.counters["production_steps"], "epsilon_nominal": s["epsilon_nominal"],
@@ -71,10 +71,7 @@ def main():
               f"eps {row['epsilon_nominal']:.4f}->{row['epsilon_measured']:.4f}  "
               f"T {row['T_inf']:.4f} ± {row['T_inf_stderr']:.4f} (err {row['T_error']:+.4f})  "
               f"D* {row['D_star']:.3f} ± {row['D_star_stderr']:.3f} (err {row['D_error']:+.3f})", flush=True)
-    with (out / "accuracy_cost_md.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_rows(rows, out / "accuracy_cost_md.csv")
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.6))
     for ax, key, err in ((axes[0], "T_error", "T_inf_stderr"), (axes[1], "D_error", "D_star_stderr")):
         ax.axhline(0, color="k", lw=0.8)

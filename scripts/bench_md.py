@@ -21,7 +21,7 @@ from granbrown.parameters import Parameters
 
 
 def gas_vars(n, phi, c, steps, folder):
-    return driver._vars(N=n, phi=phi, seed=1, steps=steps, start="lattice" if n >= 20_000 else "random", prefix=folder / "gas", alpha_g=0.99, kn=c.kn, dt=c.dt,
+    return driver.lammps_vars(N=n, phi=phi, seed=1, steps=steps, start="lattice" if n >= 20_000 else "random", prefix=folder / "gas", alpha_g=0.99, kn=c.kn, dt=c.dt,
                         skin=0.5, T0=1.0, rescale=True, rescale_every=500, thermo_every=500,
                         inputs=driver.inputs_folder())
 
@@ -34,7 +34,7 @@ def loop_time(log):
 
 def python_run(n, phi, c, steps, folder):
     start = time.perf_counter()
-    driver._run_stage("gas", folder, gas_vars(n, phi, c, steps, folder), "gas_hcs.in")
+    driver.run_stage("gas", folder, gas_vars(n, phi, c, steps, folder), "gas_hcs.in")
     return time.perf_counter() - start, loop_time(folder / "gas.log")
 
 

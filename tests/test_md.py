@@ -99,7 +99,7 @@ def test_gas_follows_haffs_law(tmp_path):
     for seed in range(1, 6):
         folder = tmp_path / f"r{seed}"
         folder.mkdir()
-        driver._run_stage("gas", folder, driver._vars(
+        driver.run_stage("gas", folder, driver.lammps_vars(
             N=n_disks, phi=phi, seed=seed, steps=int(3 / zeta0 / c.dt), prefix=folder / "gas", alpha_g=alpha_g,
             kn=c.kn, dt=c.dt, skin=0.5, T0=1.0, rescale=False, rescale_every=500, thermo_every=200,
             inputs=driver.inputs_folder()), "gas_hcs.in")
@@ -156,7 +156,7 @@ def test_tracer_temperature_relaxes_to_theory(tracer_run):
     assert sc_["hcs_ok"], sc_["hcs_reason"]
     # theory at the ε the run measured (its tracers and soft contacts included)
     p = Parameters(**r.parameters)
-    pm = p.replace(mass_ratio=p.mass_ratio * theory.epsilon(p) / sc_["epsilon_measured"])
+    pm = theory.at_epsilon(p, sc_["epsilon_measured"])
     assert abs(sc_["temperature_ratio_plateau"] - fm.hcs_temperature_ratio(pm, "sonine")) \
         < Z * sc_["temperature_ratio_plateau_stderr"]
     # the whole relaxation, not only the plateau, within 4σ of the finite-Δ theory
@@ -169,7 +169,7 @@ def test_msd_ballistic_then_diffusive(tracer_run):
     t = np.asarray(r.series["t_star"])
     msd, err = np.asarray(r.series["msd_reduced"]), np.asarray(r.series["msd_reduced_stderr"])
     p = Parameters(**r.parameters)
-    pm = p.replace(mass_ratio=p.mass_ratio * theory.epsilon(p) / r.scalars["epsilon_measured"])
+    pm = theory.at_epsilon(p, r.scalars["epsilon_measured"])
     ref = theory.msd_reduced(t, pm)
     early, late = t < 0.1, t > 4
     # ballistic start: l*² ≈ dθt*²/2 (the tracer starts at T_g, θ = T_g/T_∞)

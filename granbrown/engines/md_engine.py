@@ -15,7 +15,8 @@ from ..errors import SceneError
 from ..md import fidelity
 from ..md.driver import MDSetup, run_replica
 from ..parallel import is_root, world_size
-from ..parameters import Parameters, check_range
+from ..progress import progress
+from ..parameters import check_range
 from ..scene import _int
 from .base import Engine, PointResult
 
@@ -134,7 +135,7 @@ class MDEngine(Engine):
         for folder in folders:
             if not self.resume and (folder / "done.json").exists() and is_root():
                 (folder / "done.json").unlink()
-        bar = _progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}")
+        bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
         records = _run_replicas(setup, folders, seeds, o["workers"], bar, self.resume)
         bar.close()
         if not is_root():
@@ -160,7 +161,7 @@ class MDEngine(Engine):
         zeta_measured = _measured_cooling_rate(thermos, dt, setup.rescale)
         ge = float(theory.friction_coefficient(p, n, 1.0))
         eps_measured = zeta_measured / (2 * p.a * ge)
-        pm = _with_epsilon(p, eps_measured)
+        pm = theory.at_epsilon(p, eps_measured)
         rate = p.a * (1 - eps_measured) * ge
         t_star = rate * clock_frames
         v0 = math.sqrt(p.a / (1 - eps_measured) * 2 * p.mass_ratio)    # at T_g = 1
@@ -240,18 +241,3 @@ def _measured_cooling_rate(thermos, dt, rescaled):
     return float(np.mean(rates))
 
 
-def _with_epsilon(p: Parameters, eps):
-    """The same point with Δ rescaled so that ε equals the measured one (theory at measured ε)."""
-    return p.replace(mass_ratio=p.mass_ratio * theory.epsilon(p) / eps) if eps > 0 else p
-
-
-class _NoBar:
-    def update(self, n): pass
-    def close(self): pass
-
-
-def _progress(enabled, total, desc):
-    if not enabled or not is_root():
-        return _NoBar()
-    from tqdm import tqdm
-    return tqdm(total=total, desc=desc, unit="replica", dynamic_ncols=True)

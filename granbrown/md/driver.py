@@ -52,14 +52,15 @@ def inputs_folder() -> Path:
     return Path(str(resources.files("lammps_inputs")))
 
 
-def _vars(**kw):
+def lammps_vars(**kw):
+    """-var NAME VALUE command-line arguments for every keyword (booleans as 0/1)."""
     args = []
     for k, v in kw.items():
         args += ["-var", k, str(int(v) if isinstance(v, bool) else v)]
     return args
 
 
-def _run_stage(stage, folder, args, input_file):
+def run_stage(stage, folder, args, input_file):
     log = folder / f"{stage}.log"
     lmp = new_lammps(["-log", str(log), "-screen", "none", "-nocite", *args])
     try:
@@ -173,18 +174,18 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
             _trim_history(folder / "production_thermo.dat", _step_of(latest))
         gas_check = json.loads((folder / "gas_check.json").read_text())
         mid = time.perf_counter()
-        prod_check = _run_stage("production", folder, _vars(resume=1, resume_from=latest, **production),
+        prod_check = run_stage("production", folder, lammps_vars(resume=1, resume_from=latest, **production),
                                 "production.in")
     else:
         for old in restarts:
             old.unlink()
-        gas_check = _run_stage("gas", folder, _vars(
+        gas_check = run_stage("gas", folder, lammps_vars(
             N=setup.gas_particles, phi=setup.solid_fraction, seed=seed, steps=setup.hcs_steps, start=setup.start,
             prefix=folder / "gas", **common), "gas_hcs.in")
         if is_root():
             (folder / "gas_check.json").write_text(json.dumps(gas_check))
         mid = time.perf_counter()
-        prod_check = _run_stage("production", folder, _vars(**production), "production.in")
+        prod_check = run_stage("production", folder, lammps_vars(**production), "production.in")
     end = time.perf_counter()
     if is_root():
         _trim_dump(folder / "production.dump", setup.production_steps)     # one copy of every frame

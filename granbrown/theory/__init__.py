@@ -6,7 +6,7 @@ Three levels, each labelled where it is reported:
 """
 from .finite_mass import (fp_sonine_temperature_ratio, hcs_temperature_ratio,
                           reduced_diffusion_maxwell, tracer_cooling_rate)
-from .fokker_planck import (asymptotic_temperature_ratio, diffusion_coefficient, epsilon,
+from .fokker_planck import (asymptotic_temperature_ratio, at_epsilon, diffusion_coefficient, epsilon,
                             epsilon_appendix, friction_coefficient, gas_cooling_rate,
                             log_time_from_t_star, msd_reduced, reduced_diffusion,
                             require_fp_domain, t_star_from_log_time, t_star_from_time,

@@ -65,6 +65,12 @@ def _nonnegative_times(name, t):
     return t
 
 
+def at_epsilon(p, eps):
+    """The same point with Δ rescaled so that ε takes the value given (e.g. the ε an MD run
+    measured from its own cooling rate, tracers and soft contacts included)."""
+    return p.replace(mass_ratio=p.mass_ratio * epsilon(p) / eps) if eps > 0 else p
+
+
 def asymptotic_temperature_ratio(p):
     """T_∞/T_g = a/(1−ε), Eq. (2.23)."""
     return p.a / (1.0 - require_fp_domain(p))

@@ -18,6 +18,7 @@ from ... import theory
 from ...errors import GranbrownError, SceneError
 from ...parameters import check_range
 from ...scene import _choice, _int
+from ...progress import progress
 from ..base import Engine, PointResult
 from . import driver
 
@@ -127,7 +128,8 @@ class DSMCEngine(Engine):
             "r2": np.zeros((0, su.n_out)), "counters": np.zeros((0, 3), dtype=np.int64),
             "speeds": np.zeros(0), "wall": np.array(0.0)}
         done = int(state["done"])
-        bar = _progress(self.progress, n_traj, int(bounds[done]), f"point {index + 1}/{len(self.plan.points)}")
+        bar = progress(self.progress, n_traj, f"point {index + 1}/{len(self.plan.points)}", "traj",
+                       initial=int(bounds[done]))
         with _deferred_interrupt() as interrupted:
             while done < n_batches:
                 stop = min(n_batches, done + o["checkpoint_batches"])
@@ -185,19 +187,6 @@ class DSMCEngine(Engine):
                     "collisions_per_s": c[0] / wall if wall > 0 else None}
         return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,
                            counters=counters)
-
-
-class _NoBar:
-    def update(self, n): pass
-    def set_postfix(self, **kw): pass
-    def close(self): pass
-
-
-def _progress(enabled, total, initial, desc):
-    if not enabled:
-        return _NoBar()
-    from tqdm import tqdm
-    return tqdm(total=total, initial=initial, desc=desc, unit="traj", dynamic_ncols=True)
 
 
 @contextmanager
