@@ -17,12 +17,13 @@ class TracerEnsemble:
     """Every atom of the chosen type in every dump is one independent trajectory (a batch)."""
 
     def __init__(self, dumps, dt, atom_type=None, mass=None, dimension=None, thermo=None,
-                 gas_temperature_column=None):
+                 gas_temperature_column=None, time_origins_after=None):
         if not dumps:
             raise DumpError("no dump files given")
         self.dumps, self.dt, self.atom_type = [str(d) for d in dumps], dt, atom_type
         self.mass, self.dimension, self.thermo = mass, dimension, thermo
         self.gas_temperature_column = gas_temperature_column
+        self.time_origins_after = time_origins_after
         self.results = {}
 
     def run(self):
@@ -44,18 +45,56 @@ class TracerEnsemble:
                                  lambda m: obs.reduced_fourth_moment(m["v2"], m["v4"], d))):
             value, err = obs.jackknife(sums, counts, est)
             series[name], series[name + "_stderr"] = value.tolist(), err.tolist()
+        th = tg = None
         if self.thermo:
             th = read_thermo(self.thermo)
-            column = self.gas_temperature_column or next(
-                (k for k in th if k.lower().lstrip("vc_") in ("tg", "tgas") or "tg" in k.lower()), None)
-            if column is None or column not in th:
-                raise DumpError(f"{self.thermo}: no gas temperature column (have {', '.join(th)})")
+            column = self.gas_temperature_column or _tg_column(th, self.thermo)
+            if column not in th:
+                raise DumpError(f"{self.thermo}: no gas temperature column {column!r} (have {', '.join(th)})")
             step_key = next(iter(th))
             tg = np.interp(steps, th[step_key], th[column])
             value, err = obs.jackknife({"v2": v2}, counts, lambda m: obs.temperature(m["v2"], mass, d) / tg)
             series["gas_temperature"] = tg.tolist()
             series["temperature_ratio"], series["temperature_ratio_stderr"] = value.tolist(), err.tolist()
+        if self.time_origins_after is not None:
+            series.update(self._time_origin_msd(trajs, steps, d, th, tg))
         self.results = {"dumps": self.dumps, "dimension": d, "mass": mass, "mass_given": self.mass is not None,
                         "trajectories": int(v2.shape[0]), "frames": int(steps.shape[0]), "dt": self.dt,
                         "series": series}
         return self
+
+    def _time_origin_msd(self, trajs, steps, d, th, tg):
+        """MSD against lag, averaged over the time origins after `time_origins_after`.
+
+        Valid only where the displacements are stationary: the frames used must be equally
+        spaced in collision-count time, ∫(T_g/T_g(t₀))^½ dt (= time at constant T_g, e.g. a
+        rescaled HCS); lags are given in that clock."""
+        times = steps * self.dt
+        use = times >= self.time_origins_after
+        if use.sum() < 3:
+            raise DumpError(f"time origins after t = {self.time_origins_after}: only {int(use.sum())} frame(s) "
+                            "there; need at least 3")
+        clock = times[use] - times[use][0]
+        if tg is not None:
+            step_key = next(iter(th))
+            grid = th[step_key] * self.dt
+            root = np.sqrt(th[self.gas_temperature_column or _tg_column(th, self.thermo)])
+            cum = np.concatenate([[0.0], np.cumsum(np.diff(grid) * 0.5 * (root[1:] + root[:-1]))])
+            at = np.interp(times[use], grid, cum)
+            clock = (at - at[0]) / np.interp(times[use][0], grid, root)
+        gaps = np.diff(clock)
+        if np.ptp(gaps) > 0.01 * gaps.mean():
+            raise DumpError(f"frames after t = {self.time_origins_after} are not equally spaced in collision-count "
+                            f"time (spacings vary by {100 * np.ptp(gaps) / gaps.mean():.1f} %): time-origin "
+                            "averaging needs a linear dump cadence at constant T_g (rescaled HCS)")
+        per = np.concatenate([obs.msd_time_origins(t.positions[use][..., :d].transpose(1, 0, 2)) for t in trajs])
+        value, err = obs.jackknife({"m": per}, np.ones(per.shape[0]), lambda m: m["m"])
+        return {"lag": (np.arange(per.shape[1]) * gaps.mean()).tolist(), "msd_time_origins": value.tolist(),
+                "msd_time_origins_stderr": err.tolist()}
+
+
+def _tg_column(th, path):
+    column = next((k for k in th if k.lower().lstrip("vc_") in ("tg", "tgas") or "tg" in k.lower()), None)
+    if column is None:
+        raise DumpError(f"{path}: no gas temperature column (have {', '.join(th)})")
+    return column

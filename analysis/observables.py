@@ -80,3 +80,27 @@ def speed_distribution(speeds, d, bins=30, c_max=3.0):
     expected = n * np.diff(gammainc(d / 2, edges**2))
     ratio = counts / expected
     return edges, ratio, np.sqrt(counts) / expected
+
+
+def msd_time_origins(positions, max_lag=None):
+    """Per-trajectory MSD averaged over every time origin, by FFT (O(F log F) per trajectory).
+
+    positions: (K, F, d), frames equally spaced in a clock in which the displacements are
+    stationary (in the HCS: collision-count time, after the tracer has relaxed). Returns
+    (K, L) for lags 0 … L−1 frames, L = max_lag + 1 (default F): MSD(m) = Σ_k |r_{k+m} − r_k|²/(F − m),
+    split as Σ|r_k|² terms (cumulative sums) minus twice the autocorrelation (FFT).
+    """
+    x = np.asarray(positions, dtype=float)
+    if x.ndim != 3 or x.shape[1] < 2:
+        raise ValueError(f"positions must be (trajectories, frames >= 2, dimension); got shape {x.shape}")
+    k, f, _ = x.shape
+    lags = f if max_lag is None else min(int(max_lag) + 1, f)
+    x = x - x[:, :1]                                      # the MSD does not depend on the origin of r
+    d2 = np.sum(x**2, axis=-1)                            # (K, F)
+    n_fft = 1 << (2 * f - 1).bit_length()
+    spectrum = np.fft.rfft(x, n=n_fft, axis=1)
+    auto = np.fft.irfft(np.sum(spectrum * spectrum.conj(), axis=-1).real, n=n_fft, axis=1)[:, :lags]
+    head, tail = np.cumsum(d2, axis=1), np.cumsum(d2[:, ::-1], axis=1)
+    removed = np.concatenate([np.zeros((k, 1)), head[:, :lags - 1] + tail[:, :lags - 1]], axis=1)
+    pairs = f - np.arange(lags)
+    return (2 * d2.sum(axis=1, keepdims=True) - removed - 2 * auto) / pairs

@@ -32,7 +32,7 @@ def _describe_plan(plan_dict):
 
 def _cmd_show(args):
     from . import plan as pl, scene as sc
-    s = sc.load(args.scene)
+    s = sc.load(args.scene, args.set)
     plan = pl.resolve(s)
     print(json.dumps(s.to_dict(), indent=1))
     print(f"{len(s.points())} point(s)")
@@ -62,7 +62,7 @@ def _cmd_run(args):
     from . import plan as pl, results as rs, scene as sc
     from .engines import engine_class
     from .parallel import barrier, is_root
-    s = sc.load(args.scene)
+    s = sc.load(args.scene, args.set)
     plan = pl.resolve(s)
     out = Path(args.out or Path("runs") / s.name)
     out.mkdir(parents=True, exist_ok=True)
@@ -110,7 +110,8 @@ def _cmd_analyze(args):
     from analysis.analyze import TracerEnsemble
     from analysis.figures import trajectory_figures
     from .results import _clean
-    ens = TracerEnsemble(args.dumps, args.dt, args.tracer_type, args.mass, args.dimension, args.thermo).run()
+    ens = TracerEnsemble(args.dumps, args.dt, args.tracer_type, args.mass, args.dimension, args.thermo,
+                         time_origins_after=args.time_origins).run()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(_clean(ens.results), indent=1))
@@ -127,6 +128,8 @@ def build_parser():
     sub.add_parser("scenes", help="list the built-in scenes").set_defaults(func=_cmd_scenes)
     show = sub.add_parser("show", help="print a scene resolved, with its plan")
     show.add_argument("scene")
+    show.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
+                      help="override a scene entry, as for run")
     show.set_defaults(func=_cmd_show)
     th = sub.add_parser("theory", help="closed-form predictions at one point")
     th.add_argument("--dimension", type=int, required=True)
@@ -144,6 +147,9 @@ def build_parser():
     run.add_argument("--out", help="output folder (default runs/SCENE)")
     run.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     run.add_argument("--quiet", action="store_true", help="no progress bars")
+    run.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
+                     help="override a scene entry (TOML value), e.g. --set run.trajectories=2000 "
+                          "--set md.replicas=4; repeatable")
     run.set_defaults(func=_cmd_run)
     an = sub.add_parser("analyze", help="MSD and temperature of tracers from any LAMMPS dump(s)")
     an.add_argument("dumps", nargs="+", help="dumps with id type xu yu zu vx vy vz (one per replica)")
@@ -152,6 +158,9 @@ def build_parser():
     an.add_argument("--thermo", help="fix ave/time file with the gas temperature, for T/T_g")
     an.add_argument("--mass", type=float, help="tracer mass (dumps do not carry it)")
     an.add_argument("--dimension", type=int, help="2 or 3 (default: 2 when z and vz are constant)")
+    an.add_argument("--time-origins", type=float, metavar="T0",
+                    help="also average the MSD over time origins after time T0, where the tracer is stationary "
+                         "(frames equally spaced in collision-count time)")
     an.add_argument("--out", required=True)
     an.set_defaults(func=_cmd_analyze)
     rep = sub.add_parser("report", help="figures and a Markdown report from a results folder")

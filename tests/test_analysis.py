@@ -162,3 +162,83 @@ def test_fast_reader_agrees_with_mdanalysis(tmp_path):
     np.testing.assert_allclose(fast.positions[..., :2], slow.positions[..., :2], rtol=1e-6)
     np.testing.assert_allclose(fast.positions[1:] - fast.positions[:1], slow.positions[1:] - slow.positions[:1],
                                atol=1e-4)
+
+
+def _stationary_ou(rng, k, frames, h, gamma, sig2):
+    """Exact (x, v) of a stationary 2D Ornstein–Uhlenbeck process on a uniform grid of step h."""
+    e = math.exp(-gamma * h)
+    var_v, cov = sig2 * (1 - e * e), sig2 / gamma * (1 - e) ** 2
+    var_x = sig2 / gamma**2 * (2 * gamma * h - 3 + 4 * e - e * e)
+    c = np.linalg.cholesky(np.array([[var_x, cov], [cov, var_v]]))
+    x, v = np.zeros((k, 3)), np.zeros((k, 3))
+    v[:, :2] = rng.normal(scale=math.sqrt(sig2), size=(k, 2))
+    pos, vel = [x.copy()], [v.copy()]
+    for _ in range(frames - 1):
+        z = rng.normal(size=(k, 2, 2))
+        x[:, :2] += v[:, :2] * (1 - e) / gamma + c[0, 0] * z[..., 0]
+        v[:, :2] = v[:, :2] * e + c[1, 0] * z[..., 0] + c[1, 1] * z[..., 1]
+        pos.append(x.copy())
+        vel.append(v.copy())
+    return np.array(pos), np.array(vel)
+
+
+def test_time_origin_msd_matches_direct_average_and_mdanalysis():
+    import MDAnalysis as mda
+    from MDAnalysis.analysis.msd import EinsteinMSD
+    rng = np.random.default_rng(11)
+    x = np.cumsum(rng.normal(size=(4, 60, 3)), axis=1)
+    ours = obs.msd_time_origins(x)
+    direct = np.array([[np.mean(np.sum((x[i, m:] - x[i, :60 - m]) ** 2, axis=-1)) for m in range(60)]
+                       for i in range(4)])
+    np.testing.assert_allclose(ours, direct, rtol=1e-10, atol=1e-10)
+    u = mda.Universe.empty(4, trajectory=True)
+    u.load_new(x.transpose(1, 0, 2).astype(np.float32), format="memory")
+    theirs = EinsteinMSD(u, select="all", msd_type="xyz", fft=False).run().results.msds_by_particle.T
+    np.testing.assert_allclose(ours, theirs, rtol=1e-4, atol=1e-3)
+
+
+def test_time_origin_msd_of_a_stationary_ou_process(tmp_path):
+    rng = np.random.default_rng(12)
+    gamma, temp, mass, dt, k, frames, every = 0.5, 2.0, 4.0, 0.05, 60, 200, 10
+    sig2 = temp / mass
+    pos, vel = _stationary_ou(rng, k, frames, every * dt, gamma, sig2)
+    dump = write_dump(tmp_path / "ou.dump", np.arange(frames) * every, pos, vel)
+    res = TracerEnsemble([dump], dt, mass=mass, time_origins_after=0.0).run().results
+    s = res["series"]
+    lag, msd, err = (np.asarray(s[k_]) for k_ in ("lag", "msd_time_origins", "msd_time_origins_stderr"))
+    ref = 2 * 2 * sig2 / gamma**2 * (gamma * lag - 1 + np.exp(-gamma * lag))
+    short = slice(1, frames // 4)                 # lags with many origins
+    assert np.all(np.abs(msd[short] - ref[short]) < Z * err[short])
+    # many origins per trajectory: far below the from-start error at the same time
+    from_start = np.asarray(s["msd_stderr"])[frames // 8]
+    assert err[frames // 8] < 0.5 * from_start
+
+
+def test_time_origins_need_equally_spaced_frames(tmp_path):
+    rng = np.random.default_rng(13)
+    pos, vel = _stationary_ou(rng, 5, 12, 0.5, 0.5, 0.5)
+    steps = np.unique(np.round(np.geomspace(1, 500, 12)).astype(int))
+    dump = write_dump(tmp_path / "log.dump", steps, pos[:len(steps)], vel[:len(steps)])
+    with pytest.raises(DumpError, match="not equally spaced in collision-count time"):
+        TracerEnsemble([dump], 0.01, time_origins_after=0.0).run()
+
+
+def test_parallel_reader_splits_at_frames_and_agrees(tmp_path):
+    rng = np.random.default_rng(14)
+    frames, k = 41, 7
+    pos, vel = rng.normal(size=(frames, k, 3)), rng.normal(size=(frames, k, 3))
+    steps = np.arange(frames) * 5
+    dump = write_dump(tmp_path / "p.dump", steps, pos, vel)
+    one, two = read_dump(dump, 0.1, workers=1), read_dump(dump, 0.1, workers=2)
+    assert np.array_equal(one.steps, two.steps) and np.array_equal(one.positions, two.positions)
+    assert np.array_equal(one.velocities, two.velocities)
+    # a damaged frame in the second half is named by its number in the whole file
+    lines = dump.read_text().splitlines()
+    bad_frame = 30
+    lines[bad_frame * (9 + k) + 3] = str(k + 1)
+    dump.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DumpError, match=f"frame {bad_frame} is corrupted"):
+        read_dump(dump, 0.1, workers=2)
+    cut = write_dump(tmp_path / "cut.dump", steps, pos, vel, truncate_last=True)
+    with pytest.warns(UserWarning, match=f"partly written last frame {frames - 1}"):
+        assert read_dump(cut, 0.1, workers=2).n_frames == frames - 1
