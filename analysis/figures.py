@@ -38,11 +38,14 @@ def _varying(points):
     return [k for k in keys if len({pt["parameters"][k] for pt in points}) > 1]
 
 
-def series_figure(results, key, out_dir):
-    """One panel per series key, every sweep point overlaid; returns the PNG path or None."""
+def series_figure(results, key, out_dir, name=None, title=None, x_map=None, xlabel=None, logx=True):
+    """One panel per series key, every sweep point overlaid; returns the PNG path or None.
+
+    x_map(x, p) → new abscissa (e.g. t* → t v_0/l for paper Fig. 3), with its xlabel."""
     points = [pt for pt in results["points"] if pt["series"].get(key)]
     if not points:
         return None
+    x_map = x_map or (lambda x, p: x)
     ylabel, curve, logy = PANELS[key]
     ratio0 = results["scene"]["run"]["initial_temperature_ratio"]
     varying = _varying(results["points"])
@@ -55,42 +58,45 @@ def series_figure(results, key, out_dir):
         err = s.get(key + "_stderr")
         color = f"C{i % 10}"
         label = _label(pt["parameters"], varying)
+        p = Parameters(**pt["parameters"])
         if err is None:
-            ax.plot(x, y, "-", color=color, label=label)
+            ax.plot(x_map(x, p), y, "-", color=color, label=label)
         else:
-            ax.errorbar(x, y, yerr=np.asarray(err, dtype=float), fmt="o", ms=3, color=color,
-                        capsize=2, label=label + " (sim.)")
-            p = Parameters(**pt["parameters"])
+            ax.errorbar(x_map(x, p), y, yerr=np.asarray(err, dtype=float), fmt="os^v<>"[i % 6], ms=3,
+                        color=color, capsize=2, label=label + " (sim.)")
             xs = np.geomspace(x.min(), x.max(), 120)
             if curve is not None and xkey == "t_star":
-                ax.plot(xs, curve(xs, p, ratio0), "-", color=color, lw=1)
+                ax.plot(x_map(xs, p), curve(xs, p, ratio0), "-", color=color, lw=1)
             if key == "temperature_ratio" and (xkey == "t_star" or p.alpha_g < 1):
-                ax.plot(xs, finite_mass.temperature_ratio_relaxation(xs, p, "sonine", ratio0, xkey),
+                ax.plot(x_map(xs, p), finite_mass.temperature_ratio_relaxation(xs, p, "sonine", ratio0, xkey),
                         "--", color=color, lw=0.8)
         if key == "temperature_ratio" and pt["theory"].get("temperature_ratio_sonine"):
             ax.axhline(pt["theory"]["temperature_ratio_sonine"], color=color, ls=":", lw=1)
         if key == "fourth_moment":
             ax.axhline(pt["theory"]["gas_fourth_moment"], color=color, ls="--", lw=1)
-    ax.set_xscale("log")
+    if logx:
+        ax.set_xscale("log")
     if logy:
         ax.set_yscale("log")
-    ax.set_xlabel(r"$t^*$" if points[0]["series"].get("t_star") else r"$s=\ln(1+\zeta(0)t/2)$")
+    ax.set_xlabel(xlabel or (r"$t^*$" if points[0]["series"].get("t_star") else r"$s=\ln(1+\zeta(0)t/2)$"))
     ax.set_ylabel(ylabel)
-    title = results["scene"]["name"] + f" ({results['engine']})"
+    title = title or results["scene"]["name"] + f" ({results['engine']})"
     ax.set_title(title + ("\nsolid: FP Eq. (2.23); dashed: finite-Δ Sonine; dotted: its plateau"
                           if key == "temperature_ratio" else ""), fontsize=9)
-    return _save(fig, ax, Path(out_dir) / f"{key}.png")
+    return _save(fig, ax, Path(out_dir) / f"{name or key}.png")
 
 
-def velocity_figure(results, out_dir):
+def velocity_figure(results, out_dir, name="velocity_distribution", title=None):
     """F/F_M against c = |v|/(2T/m)^½ at the last output time (paper Fig. 6)."""
     points = [pt for pt in results["points"] if pt["series"].get("velocity_distribution")]
     if not points:
         return None
     varying = _varying(results["points"])
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    top = 2.5
     for i, pt in enumerate(points):
         s = pt["series"]
+        top = max(top, 1.1 * float(np.nanmax(s["velocity_distribution"])))
         edges = np.asarray(s["velocity_distribution_bin_edges"])
         centers = 0.5 * (edges[1:] + edges[:-1])
         eps = pt["theory"]["epsilon"]
@@ -100,9 +106,9 @@ def velocity_figure(results, out_dir):
     ax.axhline(1.0, color="k", lw=0.8)
     ax.set_xlabel(r"$c=|v|/(2T/m)^{1/2}$")
     ax.set_ylabel(r"$F/F_M$")
-    ax.set_ylim(0, 2.5)
-    ax.set_title(results["scene"]["name"] + ": tracer speed distribution over the Gaussian", fontsize=9)
-    return _save(fig, ax, Path(out_dir) / "velocity_distribution.png")
+    ax.set_ylim(0, top)
+    ax.set_title(title or results["scene"]["name"] + ": tracer speed distribution over the Gaussian", fontsize=9)
+    return _save(fig, ax, Path(out_dir) / f"{name}.png")
 
 
 #: scalar → (y label, {legend: theory function of Parameters})
@@ -116,15 +122,15 @@ SWEEP_PANELS = {
 }
 
 
-def sweep_figure(results, key, out_dir):
+def sweep_figure(results, key, out_dir, name=None, title=None):
     """A scalar against the one swept parameter, with theory curves (paper Figs. 2 and 5)."""
     points = results["points"]
     varying = _varying(points)
     if len(varying) != 1 or len(points) < 3 or points[0]["scalars"].get(key) is None:
         return None
-    name = varying[0]
+    swept = varying[0]
     ylabel, curves = SWEEP_PANELS[key]
-    x = np.array([pt["parameters"][name] for pt in points])
+    x = np.array([pt["parameters"][swept] for pt in points])
     y = np.array([pt["scalars"][key] for pt in points])
     err = np.array([pt["scalars"].get(key + "_stderr") or 0.0 for pt in points])
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
@@ -133,20 +139,22 @@ def sweep_figure(results, key, out_dir):
     base = Parameters(**points[0]["parameters"])
     for i, (label, f) in enumerate(curves.items()):
         try:
-            ax.plot(grid, [f(base.replace(**{name: float(v)})) for v in grid], ["-", "--"][i % 2],
+            ax.plot(grid, [f(base.replace(**{swept: float(v)})) for v in grid], ["-", "--"][i % 2],
                     color="k", lw=1, label=label)
         except Exception:        # a level that does not exist here (e.g. FP at ε ≥ 1)
             continue
-    ax.set_xlabel(name)
+    ax.set_xlabel({"alpha": r"$\alpha$", "mass_ratio": r"$\Delta$", "alpha_g": r"$\alpha_g$"}.get(swept, swept))
     ax.set_ylabel(ylabel)
-    ax.set_title(results["scene"]["name"] + f": {key} against {name}", fontsize=9)
-    return _save(fig, ax, Path(out_dir) / f"{key}_vs_{name}.png")
+    ax.set_title(title or results["scene"]["name"] + f": {key} against {swept}", fontsize=9)
+    return _save(fig, ax, Path(out_dir) / f"{name or f'{key}_vs_{swept}'}.png")
 
 
 def scene_figures(results, out_dir):
     """Every figure the results support; returns the written paths."""
     paths = [series_figure(results, k, out_dir) for k in PANELS] + [velocity_figure(results, out_dir)]
     paths += [sweep_figure(results, k, out_dir) for k in SWEEP_PANELS]
+    from .paper_figures import paper_figures
+    paths += paper_figures(results, out_dir)
     return [p for p in paths if p is not None]
 
 
@@ -209,5 +217,9 @@ def trajectory_figures(results, out_dir):
         ax.set_yscale("log" if logy else "linear")
         ax.set_xlabel("time")
         ax.set_ylabel(ylabel)
+        if key == "msd" and "msd_time_origins" in s:
+            lag = np.asarray(s["lag"])
+            ax.errorbar(lag[1:], np.asarray(s["msd_time_origins"])[1:], yerr=np.asarray(s["msd_time_origins_stderr"])[1:],
+                        fmt="s", ms=2, color="C1", label="averaged over time origins (x: lag)")
         paths.append(_save(fig, ax, Path(out_dir) / f"{key}.png"))
     return paths

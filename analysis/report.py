@@ -1,6 +1,14 @@
 """A results folder → figures and a short Markdown report with the deviations from theory."""
 import json
+import math
 from pathlib import Path
+
+import numpy as np
+
+from granbrown import theory
+from granbrown.errors import GranbrownError
+from granbrown.parameters import Parameters
+from granbrown.theory import finite_mass
 
 from .figures import overlay_figures, scene_figures
 
@@ -32,6 +40,55 @@ def comparison_rows(results):
     return rows
 
 
+def point_parameters(pt):
+    """The point's parameters at the ε its theory entry used (an MD run's measured ε)."""
+    p = Parameters(**pt["parameters"])
+    eps = pt["theory"].get("epsilon")
+    return theory.at_epsilon(p, eps) if eps and not math.isclose(eps, theory.epsilon(p), rel_tol=1e-12) else p
+
+
+#: series → {theory label: curve of (t*, p, T(0)/T_g(0))}
+SERIES_THEORY = {
+    "temperature_ratio": {"FP Eq. (2.23)": theory.temperature_ratio,
+                          "finite-Δ Sonine": lambda t, p, r0: finite_mass.temperature_ratio_relaxation(
+                              t, p, "sonine", r0, "t_star")},
+    "msd_reduced": {"FP Eq. (2.26)": theory.msd_reduced},
+}
+
+
+def series_rows(results):
+    """(point, series, theory, points, mean z, max |z|, t* at max) for every time series with a
+    theory curve; z = (simulation − theory)/stderr at each output time (the times of one run share
+    trajectories, so the z's are correlated: read max |z| against ≈ 3–4, not as a χ² test)."""
+    points = results["points"]
+    varying = [k for k in points[0]["parameters"] if len({pt["parameters"][k] for pt in points}) > 1]
+    ratio0 = results["scene"]["run"].get("initial_temperature_ratio", 1.0)
+    rows = []
+    for pt in points:
+        s = pt["series"]
+        if not s.get("t_star"):
+            continue
+        label = ", ".join(f"{k}={pt['parameters'][k]:g}" for k in varying) or "point"
+        p = point_parameters(pt)
+        t = np.asarray(s["t_star"], dtype=float)
+        for key, curves in SERIES_THEORY.items():
+            if not s.get(key) or not s.get(key + "_stderr"):
+                continue
+            y = np.asarray([np.nan if v is None else v for v in s[key]], dtype=float)
+            err = np.asarray([np.nan if v is None else v for v in s[key + "_stderr"]], dtype=float)
+            ok = np.isfinite(y) & np.isfinite(err) & (err > 0)
+            for name, curve in curves.items():
+                try:
+                    z = (y[ok] - curve(t[ok], p, ratio0)) / err[ok]
+                except GranbrownError:        # e.g. the FP curves at ε >= 1
+                    continue
+                if z.size:
+                    worst = int(np.argmax(np.abs(z)))
+                    rows.append((label, key, name, int(z.size), float(z.mean()), float(abs(z[worst])),
+                                 float(t[ok][worst])))
+    return rows
+
+
 def write_report(folder, compare=()):
     """Regenerate the figures of `folder`/results.json and write `folder`/report.md; with
     `compare` (other results folders), also overlay the points the engines share."""
@@ -56,6 +113,13 @@ def write_report(folder, compare=()):
         for label, key, ref_key, ref, value, err, dev in rows:
             lines.append(f"| {label} | {key} | {ref_key} | {ref:.5g} | {value:.5g} | "
                          f"{'' if err is None else f'{err:.2g}'} | {'' if dev is None else f'{dev:+.1f}'} |")
+    srows = series_rows(results)
+    if srows:
+        lines += ["", "## Time series against theory", "",
+                  "z = (simulation − theory)/stderr at each output time; the times of one run share "
+                  "trajectories, so z is correlated between times.", "",
+                  "| point | series | theory | times | mean z | max abs z | at t* |", "|---|---|---|---|---|---|---|"]
+        lines += [f"| {a} | {b} | {c} | {n} | {m:+.2f} | {mx:.2f} | {tt:.3g} |" for a, b, c, n, m, mx, tt in srows]
     lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figures]
     path = folder / "report.md"
     path.write_text("\n".join(lines) + "\n")

@@ -189,8 +189,29 @@ def builtin_names() -> list[str]:
     return sorted(f.name[:-5] for f in folder.iterdir() if f.name.endswith(".toml"))
 
 
-def load(name_or_path: str | None = None) -> Scene:
-    """Load a built-in scene by name, or a TOML file by path; None gives the default."""
+def apply_overrides(data: dict, overrides) -> dict:
+    """`TABLE.KEY=VALUE` strings (VALUE in TOML: 2000, 0.5, true, "log", [0.9, 0.8]) set into a scene dict."""
+    for item in overrides or ():
+        key, sep, value = item.partition("=")
+        parts = key.strip().split(".")
+        if not sep or not all(parts) or len(parts) > 2:
+            raise SceneError(f"--set needs TABLE.KEY=VALUE or KEY=VALUE (e.g. run.trajectories=2000); got {item!r}")
+        try:
+            parsed = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            parsed = value.strip()              # a bare word: take it as a string
+        table = data
+        for part in parts[:-1]:
+            table = table.setdefault(part, {})
+            if not isinstance(table, dict):
+                raise SceneError(f"--set {item!r}: {part!r} is not a table")
+        table[parts[-1]] = parsed
+    return data
+
+
+def load(name_or_path: str | None = None, overrides=()) -> Scene:
+    """Load a built-in scene by name, or a TOML file by path; None gives the default.
+    overrides: `TABLE.KEY=VALUE` strings applied before validation (granbrown run --set)."""
     name_or_path = name_or_path or "default"
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
@@ -208,4 +229,7 @@ def load(name_or_path: str | None = None) -> Scene:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"{source}: bad TOML: {err}") from None
+    if overrides:
+        data = apply_overrides(data, overrides)
+        source += " with --set " + " --set ".join(overrides)
     return from_dict(data, source)
