@@ -39,12 +39,13 @@ COLUMNS = ("id", "type", "xu", "yu", "zu", "vx", "vy", "vz")
 HEADER_LINES = 9          # ITEM: TIMESTEP, step, ITEM: NUMBER OF ATOMS, n, ITEM: BOX BOUNDS, 3 bounds, ITEM: ATOMS
 
 
-def read_dump(path, dt, atom_type=None, fast=True) -> Trajectory:
+def read_dump(path, dt, atom_type=None, fast=True, workers=None) -> Trajectory:
     """Read a `custom` dump with id type xu yu zu vx vy vz; keep atoms of `atom_type` (or all).
 
     A dump with the same atoms in every frame and exactly these columns is parsed in chunks
     of frames by numpy's C reader, in float64 (MDAnalysis gives float32 and is ~5x slower
-    here); any other dump goes through MDAnalysis.
+    here); any other dump goes through MDAnalysis. A large dump is split at frame boundaries
+    and parsed by `workers` processes (default: one per core, when forking is safe).
     """
     path = Path(path)
     if not path.is_file():
@@ -52,7 +53,7 @@ def read_dump(path, dt, atom_type=None, fast=True) -> Trajectory:
     if not dt or dt <= 0:
         raise DumpError(f"{path}: a time step dt > 0 is needed to turn dump steps into times; got {dt!r}")
     if fast and _regular_layout(path):
-        return _read_regular(path, dt, atom_type)
+        return _read_regular(path, dt, atom_type, workers)
     return _read_mdanalysis(path, dt, atom_type)
 
 
@@ -63,11 +64,15 @@ def _regular_layout(path):
             and head[4].startswith("ITEM: BOX BOUNDS") and head[8].split()[2:] == list(COLUMNS))
 
 
-def _line_blocks(path, size=1 << 26):
-    """The file's lines (bytes), in lists of about `size` bytes: memory stays flat."""
+def _line_blocks(path, start=0, end=None, size=1 << 26):
+    """The lines (bytes) of the file's byte range [start, end), in lists of about `size`
+    bytes: memory stays flat."""
     with open(path, "rb") as fh:
+        fh.seek(start)
+        left = (end if end is not None else path.stat().st_size) - start
         rest = b""
-        while block := fh.read(size):
+        while left > 0 and (block := fh.read(min(size, left))):
+            left -= len(block)
             lines = (rest + block).split(b"\n")
             rest = lines.pop()
             yield lines
@@ -75,14 +80,29 @@ def _line_blocks(path, size=1 << 26):
             yield [rest]
 
 
-def _read_regular(path, dt, atom_type):
-    with open(path) as fh:
-        head = [fh.readline() for _ in range(4)]
-    n = int(head[3])
+#: dumps larger than this are parsed by several processes (one per core) when it is safe
+PARALLEL_BYTES = 1 << 27
+
+
+def _frame_ranges(path, parts):
+    """`parts` byte ranges of the file, each starting at an `ITEM: TIMESTEP` line."""
+    size = path.stat().st_size
+    cuts = [0]
+    with open(path, "rb") as fh:
+        for k in range(1, parts):
+            fh.seek(k * size // parts)
+            probe = fh.read(1 << 20)
+            at = probe.find(b"\nITEM: TIMESTEP")
+            if at >= 0 and k * size // parts + at + 1 > cuts[-1]:
+                cuts.append(k * size // parts + at + 1)
+    return list(zip(cuts, cuts[1:] + [size]))
+
+
+def _parse_range(path, n, start, end):
+    """Frames of one byte range: (steps, data (F, n, 7), frames, leftover lines, error)."""
     block = HEADER_LINES + n
-    types = np.array([line.split()[1] for line in _first_frame_atoms(path, n)])
     steps, data, pending, frame = [], [], [], 0
-    for lines in _line_blocks(path):
+    for lines in _line_blocks(path, start, end):
         pending += lines
         complete = len(pending) // block
         n_lines = complete * block
@@ -91,21 +111,57 @@ def _read_regular(path, dt, atom_type):
         heads, counts = pending[0:n_lines:block], pending[3:n_lines:block]
         bad = [k for k, (h, c) in enumerate(zip(heads, counts)) if not h.startswith(b"ITEM: TIMESTEP") or int(c) != n]
         if bad:
-            raise DumpError(f"{path}: frame {frame + bad[0]} is corrupted or has another atom count")
+            return steps, data, frame, pending, (frame + bad[0], "is corrupted or has another atom count")
         steps += [int(x) for x in pending[1:n_lines:block]]
         rows = np.arange(n_lines).reshape(complete, block)[:, HEADER_LINES:].ravel()
         atoms = operator.itemgetter(*rows.tolist())(pending) if rows.size > 1 else [pending[int(rows[0])]]
         try:                       # id and the six kinematic columns; the type is read once
             values = np.loadtxt(atoms, usecols=(0, 2, 3, 4, 5, 6, 7), ndmin=2)
         except ValueError as err:
-            raise DumpError(f"{path}: unreadable atom line in frames {frame}..{frame + complete - 1} "
-                            f"({err})") from None
+            return steps, data, frame, pending, (frame, f"has an unreadable atom line in the next {complete} "
+                                                        f"frame(s) ({err})")
         data.append(values.reshape(complete, n, 7))
         pending = pending[n_lines:]
         frame += complete
-    if any(line.strip() for line in pending):
-        warnings.warn(f"{path}: dropped a partly written last frame {frame}")
-    if not data:
+    data = np.concatenate(data) if data else np.empty((0, n, 7))
+    return steps, data, frame, [line for line in pending if line.strip()], None
+
+
+def _parallel_safe():
+    """Forking is safe unless this process already started MPI (LAMMPS loaded)."""
+    import os
+    import sys
+    return (os.cpu_count() or 1) > 1 and "lammps" not in sys.modules and hasattr(os, "fork")
+
+
+def _read_regular(path, dt, atom_type, workers=None):
+    with open(path) as fh:
+        head = [fh.readline() for _ in range(4)]
+    n = int(head[3])
+    types = np.array([line.split()[1] for line in _first_frame_atoms(path, n)])
+    import os
+    if workers is None:
+        workers = (os.cpu_count() or 1) if path.stat().st_size > PARALLEL_BYTES and _parallel_safe() else 1
+    ranges = _frame_ranges(path, workers) if workers > 1 else [(0, path.stat().st_size)]
+    if len(ranges) > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+        with ProcessPoolExecutor(len(ranges), mp_context=multiprocessing.get_context("fork")) as pool:
+            parts = list(pool.map(_parse_range, [path] * len(ranges), [n] * len(ranges), *zip(*ranges)))
+    else:
+        parts = [_parse_range(path, n, *ranges[0])]
+    steps, data, before = [], [], 0
+    for k, (part_steps, part_data, frames, leftover, error) in enumerate(parts):
+        if error is not None:
+            raise DumpError(f"{path}: frame {before + error[0]} {error[1]}")
+        if leftover and k < len(parts) - 1:
+            raise DumpError(f"{path}: frame {before + frames} is corrupted or has another atom count")
+        steps += part_steps
+        data.append(part_data)
+        before += frames
+    if parts[-1][3]:
+        warnings.warn(f"{path}: dropped a partly written last frame {before}")
+    if not steps:
         raise DumpError(f"{path}: no complete frame")
     data = np.concatenate(data)
     if np.any(data[:, :, 0] != data[:1, :, 0]):
