@@ -127,7 +127,7 @@ t_star_min = 0.02
 samples = 40
 spacing = "linear"
 [observe]
-quantities = ["temperature_ratio", "msd", "fourth_moment"]
+quantities = ["temperature_ratio", "msd", "fourth_moment", "velocity_distribution"]
 [md]
 gas_particles = 300
 solid_fraction = 0.05
@@ -185,6 +185,22 @@ def test_results_record_the_run(tracer_run):
     assert r.scalars["epsilon_nominal"] > 0 and r.scalars["epsilon_measured"] > 0
     assert set(r.extra["contact_model"]) >= {"kn", "dt", "e_gas_tracer_realised"}
     assert (out / "md_point_00" / "replica_000" / "production.dump").exists()
+
+
+def test_velocity_distribution_of_the_last_frame(tracer_run):
+    r, _ = tracer_run
+    s = r.series
+    edges, ratio = np.asarray(s["velocity_distribution_bin_edges"]), np.asarray(s["velocity_distribution"])
+    assert edges[0] == 0 and ratio.size == edges.size - 1 == 12
+    assert np.all(np.isfinite(ratio)) and np.all(ratio >= 0)
+    assert np.all(np.asarray(s["velocity_distribution_stderr"]) >= 0)
+
+
+def test_ensemble_restitution_over_impact_parameters_and_speeds(model):
+    """Energy-loss-weighted restitution of the soft contact over the gas's collisions."""
+    for e, mass in ((0.9, 1.0), (0.8, 50.0)):
+        e_eff = fidelity.ensemble_restitution(e, model.kn, model.dt, mass, speeds=4, impacts=16)
+        assert abs(e_eff - e) < 2e-3
 
 
 def test_resume_reuses_finished_replicas(tracer_run):

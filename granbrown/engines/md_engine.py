@@ -8,6 +8,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
+from analysis import observables as obs
 from analysis.dumps import per_atom_samples, read_dump, read_thermo
 from analysis.ensemble import tracer_series
 from .. import theory
@@ -64,6 +65,8 @@ class MDEngine(Engine):
         "hcs_collisions": (20.0, _pos("md.hcs_collisions")),
         "seed": (1, lambda v: _int("md.seed", v, 1)),
         "workers": (0, lambda v: _int("md.workers", v, 0)),    # replicas run at once; 0 = one per core
+        "histogram_bins": (12, lambda v: _int("md.histogram_bins", v, 2)),
+        "histogram_max": (3.0, _pos("md.histogram_max")),
     }
 
     @classmethod
@@ -101,10 +104,9 @@ class MDEngine(Engine):
                                   "time mapped through the measured T_g")
         else:
             pp.off("rescaled_hcs", "md.rescale = false: real-time cooling")
-        for item in ("velocity_histogram",):
-            if item in pp:
-                pp.simulated.pop(item)
-                pp.off(item, "not implemented for md yet")
+        if "velocity_histogram" in pp:
+            pp.on("velocity_histogram", "observable 'velocity_distribution' needs it: tracer speeds of the last "
+                                        f"dump frame, {o['histogram_bins']} bins to c = {o['histogram_max']:g}")
 
     def run_point(self, index, p, pp):
         o, run = self.scene.options, self.scene.run
@@ -176,6 +178,12 @@ class MDEngine(Engine):
                                         fourth_moment="fourth_moment" in pp, positions="positions" in pp,
                                         diffusion="diffusion_fit" in pp)
         series = {"t_star": t_star[keep].tolist(), "time": times[keep].tolist(), **series}
+        if "velocity_histogram" in pp:      # independent tracers at the last frame, thermal-speed units
+            o = self.scene.options
+            speeds = np.concatenate([np.linalg.norm(t.velocities[-1][:, :d], axis=1) for t in trajs])
+            edges, ratio, err = obs.speed_distribution(speeds, d, o["histogram_bins"], o["histogram_max"])
+            series.update(velocity_distribution=ratio.tolist(), velocity_distribution_stderr=err.tolist(),
+                          velocity_distribution_bin_edges=edges.tolist())
         checks = [(rec["gas_check"], "after the HCS stage") for rec in records] + \
                  [(rec["production_check"], "at the end of production") for rec in records]
         worst = max(checks, key=lambda c: max(c[0]["flow_ratio"], c[0]["density_ratio"]))

@@ -13,6 +13,9 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+import numpy as np
+from scipy.special import roots_genlaguerre
+
 from ..errors import GranbrownError
 from .lammps_loader import new_lammps
 
@@ -84,6 +87,73 @@ def phase_averaged_restitution(e_input, kn, dt, tracer_mass=1.0, phases=32):
               for k in range(phases)]
     mean = sum(values) / phases
     return mean, max(values) - min(values)
+
+
+def ensemble_restitution(e_input, kn, dt, tracer_mass=1.0, tracer_temperature=1.0, speeds=6, impacts=24):
+    """Effective restitution of the soft contact over the collisions a gas actually has.
+
+    Hard disks lose ½m_eff(1−e²)g_n² per collision. The soft contact's loss, measured on
+    independent two-disk collisions (all in one LAMMPS run, far apart), is averaged over
+    impact parameters b (uniform: the flux) and relative speeds g (2D Maxwellian flux,
+    ∝ g² exp(−g²/2s²), s² = T_g/m_g + T/M, by generalised Gauss–Laguerre), with the contact
+    starting at a spread of phases within a step. Returns e_eff with
+    1 − e_eff² = ⟨ΔE⟩/⟨½m_eff g_n²⟩: oblique-impact and time-step effects included.
+    """
+    m_eff = tracer_mass / (1 + tracer_mass)
+    u, wu = roots_genlaguerre(speeds, 0.5)
+    s2 = 1.0 + tracer_temperature / tracer_mass
+    g = np.sqrt(2 * s2 * u)
+    b = (np.arange(impacts) + 0.5) / impacts
+    gg, bb = [a.ravel() for a in np.meshgrid(g, b, indexing="ij")]
+    ww = np.repeat(wu, impacts)
+    phase = (np.arange(gg.size) * 0.6180339887) % 1.0
+    spacing = 8.0
+    side = int(math.ceil(math.sqrt(gg.size)))
+    centres = np.array([(spacing * (k % side), spacing * (k // side)) for k in range(gg.size)])
+    gap = 0.02 + phase * gg * dt
+    tc = math.pi * math.sqrt(m_eff / kn)
+    lmp = new_lammps()
+    try:
+        lmp.commands_string(f"""
+units lj
+dimension 2
+atom_style sphere
+atom_modify map array sort 0 0.0
+boundary p p p
+region box block -{spacing} {spacing * side} -{spacing} {spacing * side} -0.5 0.5
+create_box 2 box
+""")
+        for k, (cx, cy) in enumerate(centres):
+            x0 = cx - math.sqrt(1 - bb[k] ** 2) - gap[k]
+            lmp.command(f"create_atoms 1 single {x0} {cy + bb[k]} 0")
+            lmp.command(f"create_atoms 2 single {cx} {cy} 0")
+        lmp.commands_string(f"""
+set type * diameter 1.0
+set type 1 mass 1.0
+set type 2 mass {tracer_mass}
+pair_style granular
+pair_coeff * * hooke {kn} {e_input} damping coeff_restitution tangential linear_nohistory 0.0 0.0
+comm_modify vel yes
+neighbor 0.5 bin
+velocity all set 0 0 0
+fix 1 all nve
+fix 2 all enforce2d
+timestep {dt}
+""")
+        for k in range(gg.size):
+            lmp.command(f"set atom {2 * k + 1} vx {gg[k]}")
+        lmp.command(f"run {int((float(np.max(gap / gg)) + 3 * tc) / dt) + 5}")
+        ids = lmp.numpy.extract_atom("id")[: 2 * gg.size]
+        v = lmp.numpy.extract_atom("v")[: 2 * gg.size, :2].copy()[np.argsort(ids)]
+    finally:
+        lmp.close()
+    rel = v[0::2] - v[1::2]
+    lost = 0.5 * m_eff * (gg**2 - np.sum(rel**2, axis=1))
+    hard = 0.5 * m_eff * gg**2 * (1 - bb**2)
+    one_minus_e2 = float(np.sum(ww * lost) / np.sum(ww * hard))
+    if not 0 <= one_minus_e2 <= 1:
+        raise GranbrownError(f"soft-contact energy loss outside [0, 1] of the normal energy: {one_minus_e2}")
+    return math.sqrt(1 - one_minus_e2)
 
 
 def contact_model(alpha_g, alpha, mass_ratio, max_overlap=0.005, approach_speed=3.0,
