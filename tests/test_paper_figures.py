@@ -13,7 +13,7 @@ from granbrown.scene import SceneError, load
 SMALL_DSMC = ["run.trajectories=1500", "run.samples=12"]
 
 
-@pytest.mark.parametrize("name", ["fig1", "fig2", "fig3", "fig4", "fig5", "fig6"])
+@pytest.mark.parametrize("name", ["fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "fig7-dsmc"])
 def test_dsmc_scene_makes_its_paper_figure(name, tmp_path):
     out = tmp_path / name
     sets = [a for s in SMALL_DSMC for a in ("--set", s)]
