@@ -55,6 +55,9 @@ def main():
     ap.add_argument("--steps", type=int, default=40000)
     ap.add_argument("--large", type=int, default=316 ** 2, help="a perfect square (lattice start)")
     ap.add_argument("--max-overlap", type=float, default=0.01)
+    ap.add_argument("--large-steps", type=int, default=None, help="steps for the large gas (default steps/20)")
+    ap.add_argument("--only-large", action="store_true", help="only the large gas (the MPI speed-up)")
+    ap.add_argument("--repeats", type=int, default=1, help="repeat each run; every repeat is printed")
     args = ap.parse_args()
     c = fidelity.contact_model(0.99, 0.9, 0.02, max_overlap=args.max_overlap)
     print(f"contact model: kn = {c.kn:.4g}, dt = {c.dt:.4g}, t_c = {c.contact_time:.4g} "
@@ -64,25 +67,31 @@ def main():
     print(header)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        for n, phi in ((3025, 0.001), (3025, 0.01), (args.large, 0.01)):
+        cases = ((3025, 0.001), (3025, 0.01), (args.large, 0.01))
+        for n, phi in cases[2:] if args.only_large else cases:
             p = Parameters(2, 0.02, 0.9, 0.99, solid_fraction=phi)
             density = 4 * phi / math.pi
             mft = 1 / float(theory.fokker_planck.gas_collision_frequency(p, density, 1.0))
             rate = p.a * (1 - theory.epsilon(p)) * float(theory.friction_coefficient(p, density, 1.0))
-            steps = args.steps if n < 10_000 else max(200, args.steps // 20)
-            runs = [("python", 1, *python_run(n, phi, c, steps, folder)),
-                    ("lmp -in", 1, *lmp_run(n, phi, c, steps, folder))]
-            if n >= 10_000 and os.cpu_count() >= 2:
-                runs.append(("lmp -in", 2, *lmp_run(n, phi, c, steps, folder, ranks=2)))
-            base_total, base_loop = runs[1][2], runs[1][3]
-            for name, ranks, total, loop in runs:
-                per_traj = loop / steps / (rate * c.dt)     # one tracer per gas
-                print(f"{n:7d} {phi:6g} {ranks:5d} {name:>7s} {total:8.2f} {loop:8.2f} "
-                      f"{n * steps / loop / 1e6:12.1f} {mft / c.dt:10.0f} {per_traj:10.1f} "
-                      f"{total / base_total:9.3f} {base_loop / loop:8.2f}", flush=True)
+            steps = args.steps if n < 10_000 else (args.large_steps or max(200, args.steps // 20))
+            for _ in range(args.repeats):
+                runs = [("python", 1, *python_run(n, phi, c, steps, folder)),
+                        ("lmp -in", 1, *lmp_run(n, phi, c, steps, folder))]
+                if n >= 10_000 and os.cpu_count() >= 2:
+                    runs.append(("lmp -in", 2, *lmp_run(n, phi, c, steps, folder, ranks=2)))
+                _print_rows(runs, n, phi, c, steps, rate, mft)
     print("loop s: LAMMPS's stepping time; total s: the whole run from the driver, set-up included;\n"
           "s/traj/t*: loop seconds per tracer trajectory per unit t* with one tracer per gas (divide by the\n"
           "tracers per gas); total/lmp: the Python driver's overhead against plain lmp -in")
+
+
+def _print_rows(runs, n, phi, c, steps, rate, mft):
+    base_total, base_loop = runs[1][2], runs[1][3]
+    for name, ranks, total, loop in runs:
+        per_traj = loop / steps / (rate * c.dt)     # one tracer per gas
+        print(f"{n:7d} {phi:6g} {ranks:5d} {name:>7s} {total:8.2f} {loop:8.2f} "
+              f"{n * steps / loop / 1e6:12.1f} {mft / c.dt:10.0f} {per_traj:10.1f} "
+              f"{total / base_total:9.3f} {base_loop / loop:8.2f}", flush=True)
 
 
 if __name__ == "__main__":
