@@ -246,10 +246,16 @@ def per_atom_samples(trajs, d: int):
     """|v|² and |r(t) − r(0)|² of every atom of every trajectory: arrays (atoms, frames).
 
     Each atom is then one batch of the ensemble jackknife (tracers are independent)."""
-    v2 = np.concatenate([np.sum(t.velocities[..., :d] ** 2, axis=-1).T for t in trajs])
-    r2 = np.concatenate([np.sum((t.positions[..., :d] - t.positions[:1, :, :d]) ** 2, axis=-1).T for t in trajs])
-    return v2, r2
+    def squares(a, origin=False):        # Σ_k (a_k − a_k(0))² over the first d components, (frames, atoms)
+        out = np.zeros(a.shape[:2])
+        for k in range(d):
+            c = a[..., k] - a[:1, :, k] if origin else a[..., k]
+            out += c * c
+        return out
 
+    v2 = np.concatenate([squares(t.velocities).T for t in trajs])
+    r2 = np.concatenate([squares(t.positions, origin=True).T for t in trajs])
+    return v2, r2
 
 def read_thermo(path):
     """A `fix ave/time` file → dict of columns (names from its second header line)."""
