@@ -89,6 +89,27 @@ def series_rows(results):
     return rows
 
 
+def engine_rows(results_list):
+    """Scalars that several runs measured at the same point: (point, quantity, run A, value ± err,
+    run B, value ± err, (A − B)/√(σ_A² + σ_B²))."""
+    from .figures import SAME_POINT
+    groups = {}
+    for results in results_list:
+        for pt in results["points"]:
+            ident = tuple(pt["parameters"][k] for k in SAME_POINT)
+            groups.setdefault(ident, []).append((f"{results['engine']} ({results['scene']['name']})", pt))
+    rows = []
+    for ident, members in groups.items():
+        label = ", ".join(f"{k}={v:g}" for k, v in zip(SAME_POINT, ident))
+        for key in COMPARISONS:
+            have = [(name, pt["scalars"][key], pt["scalars"].get(key + "_stderr") or 0.0)
+                    for name, pt in members if pt["scalars"].get(key) is not None]
+            for (na, va, ea), (nb, vb, eb) in zip(have, have[1:]):
+                dev = (va - vb) / math.hypot(ea, eb) if ea or eb else None
+                rows.append((label, key, na, va, ea, nb, vb, eb, dev))
+    return rows
+
+
 def write_report(folder, compare=()):
     """Regenerate the figures of `folder`/results.json and write `folder`/report.md; with
     `compare` (other results folders), also overlay the points the engines share."""
@@ -120,6 +141,13 @@ def write_report(folder, compare=()):
                   "trajectories, so z is correlated between times.", "",
                   "| point | series | theory | times | mean z | max abs z | at t* |", "|---|---|---|---|---|---|---|"]
         lines += [f"| {a} | {b} | {c} | {n} | {m:+.2f} | {mx:.2f} | {tt:.3g} |" for a, b, c, n, m, mx, tt in srows]
+    if compare:
+        erows = engine_rows([results, *others])
+        if erows:
+            lines += ["", "## Engines against each other", "",
+                      "| point | quantity | run | value | run | value | difference (σ) |", "|---|---|---|---|---|---|---|"]
+            lines += [f"| {lab} | {key} | {na} | {va:.5g} ± {ea:.2g} | {nb} | {vb:.5g} ± {eb:.2g} | "
+                      f"{'' if dev is None else f'{dev:+.1f}'} |" for lab, key, na, va, ea, nb, vb, eb, dev in erows]
     lines += ["", "## Figures", ""] + [f"![{p.stem}]({p.name})" for p in figures]
     path = folder / "report.md"
     path.write_text("\n".join(lines) + "\n")

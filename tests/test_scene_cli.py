@@ -150,3 +150,19 @@ def test_report_overlays_engines_at_shared_points(tmp_path):
     assert (tmp_path / "dsmc" / "overlay_temperature_ratio.png").stat().st_size > 10_000
     assert "overlay_temperature_ratio.png" in (tmp_path / "dsmc" / "report.md").read_text()
     assert main(["report", str(tmp_path / "dsmc"), "--compare", str(tmp_path / "nowhere")]) == 2
+
+
+def test_report_compares_two_runs_of_one_point_in_sigma(tmp_path):
+    from analysis.report import engine_rows
+    body = ('[system]\ndimension = 3\nmass_ratio = 0.01\nalpha = 0.7\nalpha_g = 0.99\n[run]\ntrajectories = 2000\n'
+            't_star_max = 5.0\nsamples = 8\nseed = {seed}\n[observe]\nquantities = ["temperature_ratio"]\n')
+    runs = []
+    for name, seed in (("a", 1), ("b", 2)):
+        (tmp_path / f"{name}.toml").write_text(f'name = "{name}"\nengine = "dsmc"\n' + body.format(seed=seed))
+        assert main(["run", str(tmp_path / f"{name}.toml"), "--out", str(tmp_path / name), "--quiet"]) == 0
+        runs.append(json.loads((tmp_path / name / "results.json").read_text()))
+    rows = engine_rows(runs)
+    assert len(rows) == 1 and rows[0][1] == "temperature_ratio_plateau"
+    assert abs(rows[0][-1]) < 4                      # independent seeds: the same physics within 4σ
+    assert main(["report", str(tmp_path / "a"), "--compare", str(tmp_path / "b")]) == 0
+    assert "## Engines against each other" in (tmp_path / "a" / "report.md").read_text()
