@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.analyze import TracerEnsemble
+from analysis.dumps import read_dump
 
 
 def write_synthetic_dump(path, tracers, frames, seed=1):
@@ -34,6 +35,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--tracers", type=int, default=500)
     ap.add_argument("--frames", type=int, default=10000)
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.dump"
@@ -41,12 +43,17 @@ def main():
         write_synthetic_dump(path, args.tracers, args.frames)
         print(f"wrote {path.stat().st_size / 1e6:.0f} MB dump ({args.tracers} tracers x {args.frames} frames) "
               f"in {time.perf_counter() - start:.1f} s")
-        start = time.perf_counter()
-        res = TracerEnsemble([path], dt=0.001, atom_type=2, mass=50.0).run().results
-        wall = time.perf_counter() - start
-        print(f"TracerEnsemble (numpy chunked reader; MSD, temperature, fourth moment with jackknife errors): "
-              f"{wall:.2f} s for {res['trajectories']} trajectories x {res['frames']} frames "
-              f"({res['trajectories'] * res['frames'] / wall / 1e6:.2f} M atom-frames/s); target < 5 s")
+        for _ in range(args.repeats):
+            start = time.perf_counter()
+            res = TracerEnsemble([path], dt=0.001, atom_type=2, mass=50.0).run().results
+            wall = time.perf_counter() - start
+            print(f"TracerEnsemble (numpy chunked reader, one process per core; MSD, temperature, fourth moment "
+                  f"with jackknife errors): {wall:.2f} s for {res['trajectories']} trajectories x {res['frames']} "
+                  f"frames ({res['trajectories'] * res['frames'] / wall / 1e6:.2f} M atom-frames/s); target < 5 s",
+                  flush=True)
+            start = time.perf_counter()
+            read_dump(path, 0.001, 2, workers=1)
+            print(f"  reading alone, one process: {time.perf_counter() - start:.2f} s", flush=True)
 
 
 if __name__ == "__main__":
