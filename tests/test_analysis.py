@@ -242,3 +242,24 @@ def test_parallel_reader_splits_at_frames_and_agrees(tmp_path):
     cut = write_dump(tmp_path / "cut.dump", steps, pos, vel, truncate_last=True)
     with pytest.warns(UserWarning, match=f"partly written last frame {frames - 1}"):
         assert read_dump(cut, 0.1, workers=2).n_frames == frames - 1
+
+
+def test_time_origins_use_the_collision_clock_of_the_thermo_file(tmp_path):
+    rng = np.random.default_rng(15)
+    pos, vel = _stationary_ou(rng, 8, 30, 0.5, 0.5, 0.5)
+    steps = np.arange(30) * 10
+    dump = write_dump(tmp_path / "lin.dump", steps, pos, vel)
+    grid = np.arange(0, 300, 5)
+
+    def thermo(name, tg):
+        path = tmp_path / name
+        rows = "\n".join(f"{s} {t:.10g}" for s, t in zip(grid, tg))
+        path.write_text("# Time-averaged data\n# TimeStep v_Tg\n" + rows + "\n")
+        return path
+
+    steady = TracerEnsemble([dump], 0.05, thermo=thermo("steady.dat", np.ones(grid.size)),
+                            time_origins_after=0.0).run().results["series"]
+    np.testing.assert_allclose(steady["lag"][:3], [0.0, 0.5, 1.0])
+    cooling = thermo("haff.dat", 1 / (1 + 0.01 * grid) ** 2)        # T_g(t) of Haff's law
+    with pytest.raises(DumpError, match="collision-count time"):
+        TracerEnsemble([dump], 0.05, thermo=cooling, time_origins_after=0.0).run()
