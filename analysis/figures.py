@@ -38,7 +38,8 @@ def _varying(points):
     return [k for k in keys if len({pt["parameters"][k] for pt in points}) > 1]
 
 
-def series_figure(results, key, out_dir, name=None, title=None, x_map=None, xlabel=None, logx=True):
+def series_figure(results, key, out_dir, name=None, title=None, x_map=None, xlabel=None, logx=True,
+                  markers="os^v<>"):
     """One panel per series key, every sweep point overlaid; returns the PNG path or None.
 
     x_map(x, p) → new abscissa (e.g. t* → t v_0/l for paper Fig. 3), with its xlabel."""
@@ -62,7 +63,7 @@ def series_figure(results, key, out_dir, name=None, title=None, x_map=None, xlab
         if err is None:
             ax.plot(x_map(x, p), y, "-", color=color, label=label)
         else:
-            ax.errorbar(x_map(x, p), y, yerr=np.asarray(err, dtype=float), fmt="os^v<>"[i % 6], ms=3,
+            ax.errorbar(x_map(x, p), y, yerr=np.asarray(err, dtype=float), fmt=markers[i % len(markers)], ms=3,
                         color=color, capsize=2, label=label + " (sim.)")
             xs = np.geomspace(x.min(), x.max(), 120)
             if curve is not None and xkey == "t_star":

@@ -77,7 +77,7 @@ def fig6(results, out_dir):
 
 def fig7(results, out_dir):
     """MD: reduced MSD of a tagged disk, α = 0.9 and 0.8; line Eq. (2.26)."""
-    return series_figure(results, "msd_reduced", out_dir, name="paper_fig7",
+    return series_figure(results, "msd_reduced", out_dir, name="paper_fig7", markers="so",  # as the paper
                          title=_title(7, "MD mean-square displacement, line Eq. (2.26)", results))
 
 
