@@ -263,3 +263,24 @@ def test_time_origins_use_the_collision_clock_of_the_thermo_file(tmp_path):
     cooling = thermo("haff.dat", 1 / (1 + 0.01 * grid) ** 2)        # T_g(t) of Haff's law
     with pytest.raises(DumpError, match="collision-count time"):
         TracerEnsemble([dump], 0.05, thermo=cooling, time_origins_after=0.0).run()
+
+
+def test_discrete_random_walk(tmp_path):
+    # ±1 steps on a square lattice every `every` time steps: ⟨|r(n)|²⟩ = n exactly
+    rng = np.random.default_rng(16)
+    k, frames, every, dt = 300, 40, 5, 0.02
+    moves = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]], dtype=float)
+    jumps = moves[rng.integers(0, 4, size=(frames - 1, k))]
+    pos = np.zeros((frames, k, 3))
+    pos[1:, :, :2] = np.cumsum(jumps, axis=0)
+    vel = np.zeros_like(pos)
+    vel[1:, :, :2] = jumps / (every * dt)
+    vel[0] = vel[1]
+    dump = write_dump(tmp_path / "walk.dump", np.arange(frames) * every, pos, vel)
+    s = TracerEnsemble([dump], dt, time_origins_after=0.0).run().results["series"]
+    n = np.arange(frames)
+    msd, err = np.asarray(s["msd"]), np.asarray(s["msd_stderr"])
+    assert msd[0] == 0 and np.all(np.abs(msd[1:] - n[1:]) <= Z * err[1:] + 1e-12)
+    lagged, lag_err = np.asarray(s["msd_time_origins"]), np.asarray(s["msd_time_origins_stderr"])
+    assert np.all(np.abs(lagged[1:] - n[1:]) <= Z * lag_err[1:] + 1e-12)
+    assert s["msd"][1] == 1.0                     # one step: exactly one lattice spacing
