@@ -311,3 +311,16 @@ def test_kill_minus_9_then_resume_loses_and_duplicates_no_frame(tmp_path):
     assert all(fa == fb for (s, fa), (_, fb) in zip(a, b) if s <= latest)   # before the restart: as written
     hist = read_thermo(cut / "production_thermo.dat")["TimeStep"]
     assert np.all(np.diff(hist) > 0) and hist[-1] == read_thermo(ref / "production_thermo.dat")["TimeStep"][-1]
+
+
+def test_backflow_estimate_grows_with_density_and_warns():
+    from granbrown.engines.md_engine import BACKFLOW_WARN, backflow_estimate
+    p = Parameters(2, 0.02, 0.9, 0.99)
+    paper = backflow_estimate(p, 1.04e-3, 3025)
+    dense = backflow_estimate(p, 0.1, 3025)
+    assert paper[1] < BACKFLOW_WARN < dense[1]
+    # xi_E ∝ chi·phi, xi_h ∝ 1/ln L: the ratio is close to linear in phi at low density
+    low, double = backflow_estimate(p, 1e-3, 3025)[0], backflow_estimate(p, 2e-3, 3025)[0]
+    assert 1.9 < double / low < 2.1
+    scene = sc.load("fig7-paper-dense")
+    assert "WARNING" in pl.resolve(scene).points[0].simulated["correlated_collisions"]

@@ -48,6 +48,31 @@ def shear_instability_length(p, density):
     return 2 * math.pi / math.sqrt(zeta / (2 * eta / density))
 
 
+def backflow_estimate(p, solid_fraction, gas_particles):
+    """Correlated collisions (hydrodynamic backflow) that Boltzmann–Lorentz and Enskog leave out.
+
+    A heavy tracer's mobility is kinetic plus hydrodynamic (Hynes–Kapral–Weinberg):
+    1/ξ = 1/ξ_E + 1/ξ_h, ξ_E = Mγ_e the Enskog friction and ξ_h ≈ 4πη/ln(L/σ) the 2D Stokes
+    friction in a periodic box of side L (η of the dilute gas). ξ_E ∝ φ and ξ_h does not, so the
+    correction grows linearly with density: it is why MD must stay near the paper's φ ≈ 10⁻³.
+    Returns (ξ_E/ξ_h, predicted relative shift of T∞/T_g). An order-of-magnitude guide: at
+    φ = 0.1, N = 3025 it predicts friction × 0.48 where fig7-paper-dense measured about 0.54.
+    """
+    n = 4 * solid_fraction / math.pi
+    xi_e = float(theory.friction_coefficient(p, n, 1.0)) / p.mass_ratio
+    box = math.sqrt(gas_particles * math.pi / (4 * solid_fraction))
+    xi_h = 4 * math.pi * (math.sqrt(1 / math.pi) / 2) / math.log(box / p.contact_distance)
+    ratio = xi_e / xi_h
+    eps = theory.epsilon(p)
+    eps_eff = eps * (1 + ratio)
+    shift = (1 - eps) / (1 - eps_eff) - 1 if eps_eff < 1 else math.inf
+    return ratio, shift
+
+
+#: predicted T∞/T_g shift beyond which the plan warns that the gas is too dense for the comparison
+BACKFLOW_WARN = 0.01
+
+
 class MDEngine(Engine):
     name = "md"
     statistical = True
@@ -99,6 +124,12 @@ class MDEngine(Engine):
         o = scene.options
         pp.on("contacts", f"soft Hooke disks: peak overlap {o['max_overlap']:g} sigma at "
                           f"{o['approach_speed']:g} v_g, {o['steps_per_contact']:g} steps per contact")
+        ratio, shift = backflow_estimate(p, o["solid_fraction"], o["gas_particles"])
+        note = (f"correlated collisions (backflow), not in the theory: estimated xi_E/xi_h = {ratio:.3g}, "
+                f"T_inf/T_g shifted by {100 * shift:+.2g} % (Hynes-Kapral-Weinberg estimate)")
+        if shift > BACKFLOW_WARN:
+            note += f"; WARNING: above {100 * BACKFLOW_WARN:g} %: lower md.solid_fraction to compare with theory"
+        pp.on("correlated_collisions", note)
         if o["rescale"]:
             pp.on("rescaled_hcs", f"all velocities rescaled every {o['rescale_every']} steps to T_g = 1; "
                                   "time mapped through the measured T_g")
@@ -192,6 +223,9 @@ class MDEngine(Engine):
         reason = None if hcs_ok else (
             f"flow ratio {worst[0]['flow_ratio']:.2f}, density ratio {worst[0]['density_ratio']:.2f} "
             f"{worst[1]} (homogeneous: about 1, limit {HCS_LIMIT}); box/L_shear = {box_ratio:.2f}")
+        backflow, backflow_shift = backflow_estimate(p, setup.solid_fraction, setup.gas_particles)
+        scalars.update(backflow_ratio_estimate=backflow, backflow_temperature_shift_estimate=backflow_shift,
+                       dilute_ok=backflow_shift <= BACKFLOW_WARN)
         scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, hcs_ok=hcs_ok,
                        hcs_reason=reason, box_over_shear_length=box_ratio,
                        flow_ratio_max=worst[0]["flow_ratio"], density_ratio_max=worst[0]["density_ratio"])
