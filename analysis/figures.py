@@ -58,7 +58,7 @@ def series_figure(results, key, out_dir, name=None, title=None, x_map=None, xlab
         y = np.asarray([np.nan if v is None else v for v in s[key]], dtype=float)
         err = s.get(key + "_stderr")
         color = f"C{i % 10}"
-        label = _label(pt["parameters"], varying)
+        label = _label(pt["parameters"], varying or ["alpha"])
         p = Parameters(**pt["parameters"])
         if err is None:
             ax.plot(x_map(x, p), y, "-", color=color, label=label)
