@@ -45,48 +45,64 @@ def stiffness(max_overlap, approach_speed, temperature=1.0):
     return GAS_GAS_REDUCED_MASS * u**2 / max_overlap**2
 
 
-def head_on_restitution(e_input, kn, dt, tracer_mass=1.0, speed=1.0, gap=0.01):
-    """Restitution LAMMPS realises head-on for input e (gas disk on a disk of tracer_mass)."""
-    m_eff = tracer_mass / (1 + tracer_mass)
-    tc = math.pi * math.sqrt(m_eff / kn)
+def _collide(e_input, kn, dt, tracer_mass, speeds, impacts, gaps, spacing=8.0):
+    """Independent two-disk collisions in one LAMMPS run, each pair far from the others.
+
+    Pair k: a gas disk (mass 1) moving at speeds[k] along x towards a resting disk of
+    tracer_mass, impact parameter impacts[k] (in σ), starting gaps[k] before contact.
+    Returns the final relative velocities (gas − other), shape (pairs, 2)."""
+    speeds, impacts, gaps = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (speeds, impacts, gaps))
+    pairs = speeds.size
+    side = int(math.ceil(math.sqrt(pairs)))
+    tc = math.pi * math.sqrt(tracer_mass / (1 + tracer_mass) / kn)
     lmp = new_lammps()
     try:
         lmp.commands_string(f"""
 units lj
 dimension 2
 atom_style sphere
+atom_modify map array sort 0 0.0
 boundary p p p
-region box block -5 5 -5 5 -0.5 0.5
+region box block -{spacing} {spacing * side} -{spacing} {spacing * side} -0.5 0.5
 create_box 2 box
-create_atoms 1 single {-1.0 - gap} 0 0
-create_atoms 2 single 0 0 0
+""")
+        for k in range(pairs):
+            cx, cy = spacing * (k % side), spacing * (k // side)
+            lmp.command(f"create_atoms 1 single {cx - math.sqrt(1 - impacts[k] ** 2) - gaps[k]} {cy + impacts[k]} 0")
+            lmp.command(f"create_atoms 2 single {cx} {cy} 0")
+        lmp.commands_string(f"""
 set type * diameter 1.0
 set type 1 mass 1.0
 set type 2 mass {tracer_mass}
 pair_style granular
 pair_coeff * * hooke {kn} {e_input} damping coeff_restitution tangential linear_nohistory 0.0 0.0
 comm_modify vel yes
+neighbor 0.5 bin
 velocity all set 0 0 0
-set type 1 vx {speed}
 fix 1 all nve
 fix 2 all enforce2d
 timestep {dt}
-run {int((gap / speed + 2.5 * tc) / dt) + 5}
 """)
-        v = lmp.numpy.extract_atom("v")[:2, 0].copy()
-        order = lmp.numpy.extract_atom("id")[:2].argsort()
-        v = v[order]
+        for k in range(pairs):
+            lmp.command(f"set atom {2 * k + 1} vx {speeds[k]}")
+        lmp.command(f"run {int((float(np.max(gaps / speeds)) + 3 * tc) / dt) + 5}")
+        ids = lmp.numpy.extract_atom("id")[: 2 * pairs]
+        v = lmp.numpy.extract_atom("v")[: 2 * pairs, :2].copy()[np.argsort(ids)]
     finally:
         lmp.close()
-    return -(v[0] - v[1]) / speed
+    return v[0::2] - v[1::2]
+
+
+def head_on_restitution(e_input, kn, dt, tracer_mass=1.0, speed=1.0, gap=0.01):
+    """Restitution LAMMPS realises head-on for input e (gas disk on a disk of tracer_mass)."""
+    return float(-_collide(e_input, kn, dt, tracer_mass, speed, 0.0, gap)[0, 0] / speed)
 
 
 def phase_averaged_restitution(e_input, kn, dt, tracer_mass=1.0, phases=32):
     """Mean and spread of the head-on restitution over the contact's phase within a step."""
-    values = [head_on_restitution(e_input, kn, dt, tracer_mass, gap=0.01 + (k + 0.5) / phases * dt)
-              for k in range(phases)]
-    mean = sum(values) / phases
-    return mean, max(values) - min(values)
+    gaps = 0.01 + (np.arange(phases) + 0.5) / phases * dt
+    values = -_collide(e_input, kn, dt, tracer_mass, np.ones(phases), np.zeros(phases), gaps)[:, 0]
+    return float(values.mean()), float(values.max() - values.min())
 
 
 def ensemble_restitution(e_input, kn, dt, tracer_mass=1.0, tracer_temperature=1.0, speeds=6, impacts=24):
@@ -107,47 +123,7 @@ def ensemble_restitution(e_input, kn, dt, tracer_mass=1.0, tracer_temperature=1.
     gg, bb = [a.ravel() for a in np.meshgrid(g, b, indexing="ij")]
     ww = np.repeat(wu, impacts)
     phase = (np.arange(gg.size) * 0.6180339887) % 1.0
-    spacing = 8.0
-    side = int(math.ceil(math.sqrt(gg.size)))
-    centres = np.array([(spacing * (k % side), spacing * (k // side)) for k in range(gg.size)])
-    gap = 0.02 + phase * gg * dt
-    tc = math.pi * math.sqrt(m_eff / kn)
-    lmp = new_lammps()
-    try:
-        lmp.commands_string(f"""
-units lj
-dimension 2
-atom_style sphere
-atom_modify map array sort 0 0.0
-boundary p p p
-region box block -{spacing} {spacing * side} -{spacing} {spacing * side} -0.5 0.5
-create_box 2 box
-""")
-        for k, (cx, cy) in enumerate(centres):
-            x0 = cx - math.sqrt(1 - bb[k] ** 2) - gap[k]
-            lmp.command(f"create_atoms 1 single {x0} {cy + bb[k]} 0")
-            lmp.command(f"create_atoms 2 single {cx} {cy} 0")
-        lmp.commands_string(f"""
-set type * diameter 1.0
-set type 1 mass 1.0
-set type 2 mass {tracer_mass}
-pair_style granular
-pair_coeff * * hooke {kn} {e_input} damping coeff_restitution tangential linear_nohistory 0.0 0.0
-comm_modify vel yes
-neighbor 0.5 bin
-velocity all set 0 0 0
-fix 1 all nve
-fix 2 all enforce2d
-timestep {dt}
-""")
-        for k in range(gg.size):
-            lmp.command(f"set atom {2 * k + 1} vx {gg[k]}")
-        lmp.command(f"run {int((float(np.max(gap / gg)) + 3 * tc) / dt) + 5}")
-        ids = lmp.numpy.extract_atom("id")[: 2 * gg.size]
-        v = lmp.numpy.extract_atom("v")[: 2 * gg.size, :2].copy()[np.argsort(ids)]
-    finally:
-        lmp.close()
-    rel = v[0::2] - v[1::2]
+    rel = _collide(e_input, kn, dt, tracer_mass, gg, bb, 0.02 + phase * gg * dt)
     lost = 0.5 * m_eff * (gg**2 - np.sum(rel**2, axis=1))
     hard = 0.5 * m_eff * gg**2 * (1 - bb**2)
     one_minus_e2 = float(np.sum(ww * lost) / np.sum(ww * hard))
