@@ -45,7 +45,7 @@ class TracerEnsemble:
                                  lambda m: obs.reduced_fourth_moment(m["v2"], m["v4"], d))):
             value, err = obs.jackknife(sums, counts, est)
             series[name], series[name + "_stderr"] = value.tolist(), err.tolist()
-        th = tg = None
+        th = tg = column = None
         if self.thermo:
             th = read_thermo(self.thermo)
             column = self.gas_temperature_column or _tg_column(th, self.thermo)
@@ -57,13 +57,14 @@ class TracerEnsemble:
             series["gas_temperature"] = tg.tolist()
             series["temperature_ratio"], series["temperature_ratio_stderr"] = value.tolist(), err.tolist()
         if self.time_origins_after is not None:
-            series.update(self._time_origin_msd(trajs, steps, d, th, tg))
+            history = None if th is None else (th[next(iter(th))] * self.dt, th[column])
+            series.update(self._time_origin_msd(trajs, steps, d, history))
         self.results = {"dumps": self.dumps, "dimension": d, "mass": mass, "mass_given": self.mass is not None,
                         "trajectories": int(v2.shape[0]), "frames": int(steps.shape[0]), "dt": self.dt,
                         "series": series}
         return self
 
-    def _time_origin_msd(self, trajs, steps, d, th, tg):
+    def _time_origin_msd(self, trajs, steps, d, history):
         """MSD against lag, averaged over the time origins after `time_origins_after`.
 
         Valid only where the displacements are stationary: the frames used must be equally
@@ -75,13 +76,10 @@ class TracerEnsemble:
             raise DumpError(f"time origins after t = {self.time_origins_after}: only {int(use.sum())} frame(s) "
                             "there; need at least 3")
         clock = times[use] - times[use][0]
-        if tg is not None:
-            step_key = next(iter(th))
-            grid = th[step_key] * self.dt
-            root = np.sqrt(th[self.gas_temperature_column or _tg_column(th, self.thermo)])
-            cum = np.concatenate([[0.0], np.cumsum(np.diff(grid) * 0.5 * (root[1:] + root[:-1]))])
-            at = np.interp(times[use], grid, cum)
-            clock = (at - at[0]) / np.interp(times[use][0], grid, root)
+        if history is not None:            # in units of the time at the window's first T_g
+            grid, tg_history = history
+            at = obs.collision_clock(grid, tg_history, times[use])
+            clock = (at - at[0]) / np.sqrt(np.interp(times[use][0], grid, tg_history))
         gaps = np.diff(clock)
         if np.ptp(gaps) > 0.01 * gaps.mean():
             raise DumpError(f"frames after t = {self.time_origins_after} are not equally spaced in collision-count "

@@ -6,8 +6,12 @@ mass as 1 (masses come from the run's own records instead), and needs dt for tim
 """
 from __future__ import annotations
 
+import multiprocessing
 import operator
+import os
+import sys
 import warnings
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -129,8 +133,6 @@ def _parse_range(path, n, start, end):
 
 def _parallel_safe():
     """Forking is safe unless this process already started MPI (LAMMPS loaded)."""
-    import os
-    import sys
     return (os.cpu_count() or 1) > 1 and "lammps" not in sys.modules and hasattr(os, "fork")
 
 
@@ -139,13 +141,10 @@ def _read_regular(path, dt, atom_type, workers=None):
         head = [fh.readline() for _ in range(4)]
     n = int(head[3])
     types = np.array([line.split()[1] for line in _first_frame_atoms(path, n)])
-    import os
     if workers is None:
         workers = (os.cpu_count() or 1) if path.stat().st_size > PARALLEL_BYTES and _parallel_safe() else 1
     ranges = _frame_ranges(path, workers) if workers > 1 else [(0, path.stat().st_size)]
     if len(ranges) > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
         with ProcessPoolExecutor(len(ranges), mp_context=multiprocessing.get_context("fork")) as pool:
             parts = list(pool.map(_parse_range, [path] * len(ranges), [n] * len(ranges), *zip(*ranges)))
     else:

@@ -82,6 +82,15 @@ def speed_distribution(speeds, d, bins=30, c_max=3.0):
     return edges, ratio, np.sqrt(counts) / expected
 
 
+def collision_clock(time_grid, gas_temperature, times):
+    """∫₀ᵗ (T_g)^½ dt' (trapezoid on the history grid) at `times`: the clock in which a gas of
+    the measured temperature history collides at a constant rate (= time at T_g = 1)."""
+    root = np.sqrt(np.asarray(gas_temperature, dtype=float))
+    grid = np.asarray(time_grid, dtype=float)
+    cum = np.concatenate([[0.0], np.cumsum(np.diff(grid) * 0.5 * (root[1:] + root[:-1]))])
+    return np.interp(times, grid, cum)
+
+
 def msd_time_origins(positions, max_lag=None):
     """Per-trajectory MSD averaged over every time origin, by FFT (O(F log F) per trajectory).
 

@@ -19,13 +19,16 @@ COMPARISONS = {
 }
 
 
+def point_labels(points):
+    """'alpha=0.5, ...' for each point, from the parameters that vary across the points."""
+    varying = [k for k in points[0]["parameters"] if len({pt["parameters"][k] for pt in points}) > 1]
+    return [", ".join(f"{k}={pt['parameters'][k]:g}" for k in varying) or "point" for pt in points]
+
+
 def comparison_rows(results):
     """(point label, quantity, theory key, theory, simulation, stderr, deviation in σ) rows."""
-    points = results["points"]
-    varying = [k for k in points[0]["parameters"] if len({pt["parameters"][k] for pt in points}) > 1]
     rows = []
-    for pt in points:
-        label = ", ".join(f"{k}={pt['parameters'][k]:g}" for k in varying) or "point"
+    for pt, label in zip(results["points"], point_labels(results["points"])):
         for key, refs in COMPARISONS.items():
             value = pt["scalars"].get(key)
             if value is None:
@@ -60,15 +63,12 @@ def series_rows(results):
     """(point, series, theory, points, mean z, max |z|, t* at max) for every time series with a
     theory curve; z = (simulation − theory)/stderr at each output time (the times of one run share
     trajectories, so the z's are correlated: read max |z| against ≈ 3–4, not as a χ² test)."""
-    points = results["points"]
-    varying = [k for k in points[0]["parameters"] if len({pt["parameters"][k] for pt in points}) > 1]
     ratio0 = results["scene"]["run"].get("initial_temperature_ratio", 1.0)
     rows = []
-    for pt in points:
+    for pt, label in zip(results["points"], point_labels(results["points"])):
         s = pt["series"]
         if not s.get("t_star"):
             continue
-        label = ", ".join(f"{k}={pt['parameters'][k]:g}" for k in varying) or "point"
         p = point_parameters(pt)
         t = np.asarray(s["t_star"], dtype=float)
         for key, curves in SERIES_THEORY.items():

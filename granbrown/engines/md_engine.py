@@ -14,7 +14,7 @@ from analysis.ensemble import tracer_series
 from .. import theory
 from ..errors import SceneError
 from ..md import fidelity
-from ..md.driver import MDSetup, run_replica
+from ..md.driver import MDSetup, box_length, run_replica
 from ..parallel import is_root, world_size
 from ..progress import progress
 from ..parameters import check_range
@@ -39,13 +39,16 @@ def _pos(name, low=0.0, high=None):
     return lambda v: check_range(name, v, low, high, low_open=True)
 
 
+#: shear viscosity of the dilute 2D hard-disk gas, η = √(m_g T_g/π)/(2σ_g), at m_g = σ_g = T_g = 1
+DILUTE_VISCOSITY = math.sqrt(1.0 / math.pi) / 2.0
+
+
 def shear_instability_length(p, density):
     """L_c = 2π/k_c of the HCS shear mode, k_c² = ζ/(2ν_η), dilute 2D disks (η = √(mT/π)/(2σ))."""
     zeta = float(theory.gas_cooling_rate(p, density, 1.0))
     if zeta == 0:
         return math.inf
-    eta = math.sqrt(1.0 / math.pi) / 2.0
-    return 2 * math.pi / math.sqrt(zeta / (2 * eta / density))
+    return 2 * math.pi / math.sqrt(zeta / (2 * DILUTE_VISCOSITY / density))
 
 
 def backflow_estimate(p, solid_fraction, gas_particles):
@@ -60,8 +63,7 @@ def backflow_estimate(p, solid_fraction, gas_particles):
     """
     n = 4 * solid_fraction / math.pi
     xi_e = float(theory.friction_coefficient(p, n, 1.0)) / p.mass_ratio
-    box = math.sqrt(gas_particles * math.pi / (4 * solid_fraction))
-    xi_h = 4 * math.pi * (math.sqrt(1 / math.pi) / 2) / math.log(box / p.contact_distance)
+    xi_h = 4 * math.pi * DILUTE_VISCOSITY / math.log(box_length(gas_particles, solid_fraction) / p.contact_distance)
     ratio = xi_e / xi_h
     eps = theory.epsilon(p)
     eps_eff = eps * (1 + ratio)
@@ -188,8 +190,7 @@ class MDEngine(Engine):
         tg = np.mean([np.interp(steps, th["TimeStep"], th["v_Tg"]) for th in thermos], axis=0)
         tgrid = thermos[0]["TimeStep"] * dt
         tg_grid = np.mean([th["v_Tg"] for th in thermos], axis=0)
-        clock = np.concatenate([[0.0], np.cumsum(np.diff(tgrid) * 0.5 * (np.sqrt(tg_grid[1:]) + np.sqrt(tg_grid[:-1])))])
-        clock_frames = np.interp(times, tgrid, clock)
+        clock_frames = obs.collision_clock(tgrid, tg_grid, times)
         eps_nominal = theory.epsilon(p)
         zeta_measured = _measured_cooling_rate(thermos, dt, setup.rescale)
         ge = float(theory.friction_coefficient(p, n, 1.0))

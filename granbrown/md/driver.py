@@ -45,7 +45,12 @@ class MDSetup:
 
     @property
     def box_length(self):
-        return math.sqrt(self.gas_particles * math.pi / (4 * self.solid_fraction))
+        return box_length(self.gas_particles, self.solid_fraction)
+
+
+def box_length(gas_particles, solid_fraction):
+    """Side of the square periodic box holding N unit disks at solid fraction φ."""
+    return math.sqrt(gas_particles * math.pi / (4 * solid_fraction))
 
 
 def inputs_folder() -> Path:
