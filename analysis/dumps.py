@@ -17,11 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granbrown.errors import GranbrownError
-
-
-class DumpError(GranbrownError):
-    """A dump that cannot be read: names the file and the frame."""
+from .errors import DumpError
 
 
 @dataclass
@@ -187,13 +183,17 @@ def _first_frame_atoms(path, n):
         return [fh.readline() for _ in range(n)]
 
 
+#: what MDAnalysis's LAMMPS dump reader raises for a file it cannot parse
+MDA_READ_ERRORS = (ValueError, OSError, IndexError, KeyError, EOFError)
+
+
 def _read_mdanalysis(path, dt, atom_type) -> Trajectory:
-    import MDAnalysis as mda
+    import MDAnalysis as mda      # only for the dumps the numpy path does not read (a slow import)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)      # "Guessed all Masses to 1.0"
             u = mda.Universe(str(path), format="LAMMPSDUMP", dt=dt, lammps_coordinate_convention="unwrapped")
-    except Exception as err:        # MDAnalysis raises many types for a bad header
+    except MDA_READ_ERRORS as err:
         raise DumpError(f"{path}: not a readable LAMMPS dump with id type xu yu zu vx vy vz ({err})") from None
     atoms = u.atoms if atom_type is None else u.select_atoms(f"type {atom_type}")
     if atoms.n_atoms == 0:
@@ -204,7 +204,7 @@ def _read_mdanalysis(path, dt, atom_type) -> Trajectory:
     for frame in range(n_frames):
         try:
             ts = u.trajectory[frame]
-        except Exception as err:
+        except MDA_READ_ERRORS as err:
             if frame == n_frames - 1:
                 warnings.warn(f"{path}: dropped a partly written last frame {frame} ({err})")
                 break

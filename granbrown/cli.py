@@ -4,10 +4,19 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
-from .errors import GranbrownError
+from analysis.analyze import TracerEnsemble
+from . import theory
+from .api import load_scene, run_scene
+from .errors import USER_ERRORS, GranbrownError, ParameterError
+from .parameters import Parameters
+from .parallel import is_root
+from .plan import resolve
+from .report import comparison_rows, write_report
+from .report.figures import trajectory_figures
+from .results import json_safe
+from .scene import builtin_names
 
 
 class _Parser(argparse.ArgumentParser):
@@ -16,9 +25,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _cmd_scenes(args):
-    from . import scene as sc
-    for name in sc.builtin_names():
-        s = sc.load(name)
+    for name in builtin_names():
+        s = load_scene(name)
         print(f"{name:24s} {s.engine:7s} {s.description}")
 
 
@@ -31,24 +39,19 @@ def _describe_plan(plan_dict):
 
 
 def _cmd_show(args):
-    from . import plan as pl, scene as sc
-    s = sc.load(args.scene, args.set)
-    plan = pl.resolve(s)
+    s = load_scene(args.scene, args.set)
     print(json.dumps(s.to_dict(), indent=1))
     print(f"{len(s.points())} point(s)")
-    print(_describe_plan(plan.as_dict()))
+    print(_describe_plan(resolve(s).as_dict()))
 
 
 def _cmd_theory(args):
-    from .parameters import Parameters
-    from .theory import summarize
     p = Parameters(dimension=args.dimension, mass_ratio=args.mass_ratio, alpha=args.alpha,
                    alpha_g=args.alpha_g, size_ratio=args.size_ratio,
                    solid_fraction=args.solid_fraction)
     if args.initial_temperature_ratio <= 0:
-        from .errors import ParameterError
         raise ParameterError("initial_temperature_ratio", "> 0", args.initial_temperature_ratio)
-    out = summarize(p, t_star=args.t_star, initial_ratio=args.initial_temperature_ratio)
+    out = theory.summarize(p, t_star=args.t_star, initial_ratio=args.initial_temperature_ratio)
     out["parameters"] = p.to_dict()
     if args.json:
         print(json.dumps(out))
@@ -59,36 +62,20 @@ def _cmd_theory(args):
 
 
 def _cmd_run(args):
-    from . import plan as pl, results as rs, scene as sc
-    from .engines import engine_class
-    from .parallel import barrier, is_root
-    s = sc.load(args.scene, args.set)
-    plan = pl.resolve(s)
+    s = load_scene(args.scene, args.set)
     out = Path(args.out or Path("runs") / s.name)
-    out.mkdir(parents=True, exist_ok=True)
     if is_root():
         print(f"scene {s.name!r} ({s.source}), engine {s.engine}, {len(s.points())} point(s) -> {out}")
-        print(_describe_plan(plan.as_dict()))
-    engine = engine_class(s.engine)(s, plan, out, progress=not args.quiet, resume=args.resume)
-    start = time.perf_counter()
-    point_results = engine.run()
-    wall = time.perf_counter() - start
-    if not is_root():            # MPI: only rank 0 writes results; the others wait for it
-        barrier()
+        print(_describe_plan(resolve(s).as_dict()))
+    results = run_scene(s, out, resume=args.resume, progress=not args.quiet)
+    if results is None:          # an MPI rank other than 0
         return
-    results = rs.assemble(s, plan, s.engine, wall, point_results)
-    paths = rs.write(results, out)
-    from analysis.report import write_report
-    report, figures = write_report(out)
-    paths += [report, *figures]
-    print(_summary_table(results))
-    print(f"done in {wall:.2f} s; wrote " + ", ".join(str(p) for p in paths))
-    barrier()
+    print(_summary_table(results.data))
+    print(f"done in {results.wall_time:.2f} s; wrote " + ", ".join(str(p) for p in results.paths))
 
 
 def _summary_table(results):
     """Simulation scalars against the theory levels, with the deviation in standard errors."""
-    from analysis.report import comparison_rows
     rows = [f"  {label}: {key} = {value:.5g}" + (f" ± {err:.2g}" if err else "")
             + f"  [{ref_key} {ref:.5g}" + (f", {dev:+.1f} σ]" if dev is not None else "]")
             for label, key, ref_key, ref, value, err, dev in comparison_rows(results)]
@@ -96,8 +83,6 @@ def _summary_table(results):
 
 
 def _cmd_report(args):
-    from analysis.report import write_report
-    from .errors import GranbrownError
     folder = Path(args.folder)
     for f in [folder, *map(Path, args.compare)]:
         if not (f / "results.json").is_file():
@@ -107,14 +92,11 @@ def _cmd_report(args):
 
 
 def _cmd_analyze(args):
-    from analysis.analyze import TracerEnsemble
-    from analysis.figures import trajectory_figures
-    from .results import _clean
     ens = TracerEnsemble(args.dumps, args.dt, args.tracer_type, args.mass, args.dimension, args.thermo,
                          time_origins_after=args.time_origins).run()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(_clean(ens.results), indent=1))
+    (out / "results.json").write_text(json.dumps(json_safe(ens.results), indent=1))
     written = [out / "results.json", *trajectory_figures(ens.results, out)]
     if not ens.results["mass_given"]:
         print("note: --mass not given; temperatures assume mass 1 (dump masses are not the real ones)")
@@ -175,7 +157,7 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except GranbrownError as err:
+    except USER_ERRORS as err:
         print(f"granbrown: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

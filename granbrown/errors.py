@@ -1,12 +1,14 @@
-"""Errors that the command line turns into a one-line message and exit code 2."""
+"""Every error class a user can cause and fix. The command line turns each into one line and
+exit code 2 (`USER_ERRORS`)."""
+from analysis.errors import AnalysisError, DumpError
 
 
 class GranbrownError(Exception):
-    """Base class for every error a user can cause and fix."""
+    """Base class of the package's own errors."""
 
 
 class ParameterError(GranbrownError, ValueError):
-    """A parameter outside its allowed range."""
+    """A value outside its allowed range: which key, what is allowed, what was given."""
 
     def __init__(self, name, allowed, given):
         self.name, self.allowed, self.given = name, allowed, given
@@ -18,4 +20,15 @@ class DomainError(GranbrownError, ValueError):
 
 
 class SceneError(GranbrownError, ValueError):
-    """A scene file that cannot be loaded or validated."""
+    """A scene file that cannot be loaded, or keys that contradict each other."""
+
+
+class MDError(GranbrownError):
+    """A LAMMPS run that failed or left the regime the md engine can trust."""
+
+
+#: what the command line reports in one line (exit code 2) instead of a traceback
+USER_ERRORS = (GranbrownError, AnalysisError)
+
+__all__ = ["AnalysisError", "DumpError", "GranbrownError", "ParameterError", "DomainError", "SceneError",
+           "MDError", "USER_ERRORS"]

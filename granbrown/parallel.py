@@ -27,5 +27,5 @@ def barrier() -> None:
     """Wait for every rank. Under MPICH a rank that exits early takes the others down with it,
     so ranks meet here before leaving; a LAMMPS instance's creation is collective."""
     if world_size() > 1:
-        from .md.lammps_loader import new_lammps
+        from .engines.md.lammps_loader import new_lammps   # LAMMPS (and MPI) only when running under MPI
         new_lammps().close()

@@ -1,32 +1,10 @@
-"""The validated physical parameters of one tracer-in-gas system (physics.md §1)."""
+"""The validated physical parameters of one tracer-in-gas system (docs/theory.md §1)."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, asdict
 
 from .errors import ParameterError
-
-
-def _real(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(name, "a real number", value)
-    value = float(value)
-    if not math.isfinite(value):
-        raise ParameterError(name, "a finite number", value)
-    return value
-
-
-def check_range(name, value, low=None, high=None, low_open=False, high_open=False):
-    """Return float(value) or raise ParameterError naming the parameter and its range."""
-    value = _real(name, value)
-    lo = "-inf" if low is None else f"{low:g}"
-    hi = "inf" if high is None else f"{high:g}"
-    allowed = f"in {'(' if low_open or low is None else '['}{lo}, {hi}{')' if high_open or high is None else ']'}"
-    if low is not None and (value < low or (low_open and value == low)):
-        raise ParameterError(name, allowed, value)
-    if high is not None and (value > high or (high_open and value == high)):
-        raise ParameterError(name, allowed, value)
-    return value
+from .validation import in_range
 
 
 @dataclass(frozen=True)
@@ -50,13 +28,13 @@ class Parameters:
             raise ParameterError("dimension", "2 or 3", d)
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
         set_("dimension", int(d))
-        set_("mass_ratio", check_range("mass_ratio", self.mass_ratio, 0.0, None, low_open=True))
-        set_("alpha", check_range("alpha", self.alpha, 0.0, 1.0))
-        set_("alpha_g", check_range("alpha_g", self.alpha_g, 0.0, 1.0, low_open=True))
-        set_("size_ratio", check_range("size_ratio", self.size_ratio, 0.0, None, low_open=True))
-        set_("solid_fraction", check_range("solid_fraction", self.solid_fraction, 0.0, 1.0, high_open=True))
+        set_("mass_ratio", in_range("mass_ratio", self.mass_ratio, 0.0, None, low_open=True))
+        set_("alpha", in_range("alpha", self.alpha, 0.0, 1.0))
+        set_("alpha_g", in_range("alpha_g", self.alpha_g, 0.0, 1.0, low_open=True))
+        set_("size_ratio", in_range("size_ratio", self.size_ratio, 0.0, None, low_open=True))
+        set_("solid_fraction", in_range("solid_fraction", self.solid_fraction, 0.0, 1.0, high_open=True))
 
-    # Derived symbols of physics.md §1
+    # Derived symbols of docs/theory.md §1
     @property
     def a(self) -> float:
         return 0.5 * (1.0 + self.alpha)

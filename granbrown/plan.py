@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from .engines import engine_class
 from .theory import enskog_chi, epsilon, sonine_a2
 
 #: work an observable needs (engines skip what no observable asks for)
@@ -26,9 +27,13 @@ class PointPlan:
     skipped: dict = field(default_factory=dict)     # effect -> why it is off
 
     def on(self, effect, why):
+        """Turn an effect on (or restate why it is on); it leaves the skipped list."""
+        self.skipped.pop(effect, None)
         self.simulated[effect] = why
 
     def off(self, effect, why):
+        """Turn an effect off; it leaves the simulated list."""
+        self.simulated.pop(effect, None)
         self.skipped[effect] = why
 
     def __contains__(self, effect):
@@ -99,7 +104,6 @@ def physics_plan(p, scene) -> PointPlan:
 
 def resolve(scene) -> Plan:
     """Physics plan per point, then the engine's own entries."""
-    from .engines import engine_class
     cls = engine_class(scene.engine)
     plans = []
     for p in scene.points():

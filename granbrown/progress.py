@@ -1,4 +1,6 @@
 """Progress bars for long work (tqdm), or a silent stand-in when disabled or not MPI rank 0."""
+from tqdm import tqdm
+
 from .parallel import is_root
 
 
@@ -11,5 +13,4 @@ class _NoBar:
 def progress(enabled, total, desc, unit, initial=0):
     if not enabled or not is_root():
         return _NoBar()
-    from tqdm import tqdm
     return tqdm(total=total, initial=initial, desc=desc, unit=unit, dynamic_ncols=True)

@@ -1,20 +1,30 @@
-"""results.json, one CSV per series, and the figures: the same for every engine."""
+"""What a run returns and writes, the same for every engine.
+
+On disk: `results.json` (scene, plan, wall time, and per point its parameters, theory,
+series, scalars and counters), one `series_XX.csv` per point. In Python: `Results`, the same
+content with every series as a numpy array.
+"""
+from __future__ import annotations
+
 import csv
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from .errors import GranbrownError
 
-def _clean(x):
+
+def json_safe(x):
     """JSON-safe: numpy to Python, non-finite floats to None (never NaN in results.json)."""
     if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
+        return {str(k): json_safe(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
+        return [json_safe(v) for v in x]
     if isinstance(x, np.ndarray):
-        return _clean(x.tolist())
+        return json_safe(x.tolist())
     if isinstance(x, (np.floating, float)):
         x = float(x)
         return x if math.isfinite(x) else None
@@ -24,7 +34,7 @@ def _clean(x):
 
 
 def assemble(scene, plan, engine_name, wall_time, point_results):
-    return _clean({
+    return json_safe({
         "scene": scene.to_dict(),
         "engine": engine_name,
         "plan": plan.as_dict(),
@@ -65,3 +75,53 @@ def write(results, out_dir):
                 w.writerow(["" if v is None else repr(v) for v in row])
         paths.append(path)
     return paths
+
+
+_POINT_KEYS = ("parameters", "theory", "series", "scalars", "counters")
+
+
+def _array(values):
+    return np.asarray([np.nan if v is None else v for v in values], dtype=float)
+
+
+@dataclass(frozen=True)
+class Point:
+    """One sweep point: its parameters, the theory there, and what the engine measured."""
+    parameters: dict
+    theory: dict
+    series: dict          # name → numpy array (None in JSON → nan)
+    scalars: dict
+    counters: dict
+    extra: dict           # engine-specific entries (gas history, contact model, ...)
+
+    def scalar(self, key):
+        """(value, standard error or None) of a measured scalar."""
+        if key not in self.scalars:
+            raise GranbrownError(f"no scalar {key!r} at this point (have {', '.join(sorted(self.scalars))})")
+        return self.scalars[key], self.scalars.get(key + "_stderr")
+
+
+class Results:
+    """A run's results: `points` (one `Point` per sweep point), `plan`, `scene`, `engine`,
+    `wall_time`, `paths` (the files written), and `data` (the results.json dictionary)."""
+
+    def __init__(self, data: dict, paths=()):
+        self.data = data
+        self.paths = list(paths)
+        self.scene, self.engine, self.plan = data["scene"], data["engine"], data["plan"]
+        self.wall_time = data["wall_time_s"]
+        self.points = [Point(parameters=pt["parameters"], theory=pt["theory"],
+                             series={k: _array(v) if isinstance(v, list) else v for k, v in pt["series"].items()},
+                             scalars=pt["scalars"], counters=pt["counters"],
+                             extra={k: v for k, v in pt.items() if k not in _POINT_KEYS}) for pt in data["points"]]
+
+    @classmethod
+    def load(cls, folder) -> "Results":
+        path = Path(folder) / "results.json"
+        if not path.is_file():
+            raise GranbrownError(f"no results.json in {folder}")
+        return cls(json.loads(path.read_text()), [path])
+
+    def __repr__(self):
+        return (f"Results(scene={self.scene['name']!r}, engine={self.engine!r}, points={len(self.points)}, "
+                f"wall_time={self.wall_time:.3g} s)")

@@ -11,71 +11,42 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
-from .errors import ParameterError, SceneError
-from .parameters import Parameters, check_range
+from .engines import engine_class, engine_names
+from .errors import SceneError
+from .parameters import Parameters
+from .theory import epsilon, log_time_from_t_star, t_star_from_log_time
+from .validation import is_integer, is_one_of, is_positive, unknown_key_error, validate_table
 
 OBSERVABLES = ("temperature_ratio", "msd", "fourth_moment", "velocity_distribution", "diffusion")
 SYSTEM_KEYS = {"dimension": None, "mass_ratio": None, "alpha": None, "alpha_g": None,
                "size_ratio": 1.0, "solid_fraction": 0.0}
 TOP_KEYS = ("name", "engine", "description", "system", "run", "observe")
 
-
-def _int(name, value, low):
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ParameterError(name, f"an integer >= {low}", value)
-    return value
-
-
-def _choice(name, value, options):
-    if value not in options:
-        raise ParameterError(name, "one of " + ", ".join(map(repr, options)), value)
-    return value
-
-
-def _positive(name, value):
-    return check_range(name, value, 0.0, None, low_open=True)
-
-
-#: [run] keys → (default, validator)
+#: [run] keys → (default, check); an engine says which of them mean nothing to it
 RUN_KEYS = {
-    "seed": (1, lambda v: _int("run.seed", v, 0)),
-    "trajectories": (10000, lambda v: _int("run.trajectories", v, 1)),
-    "t_star_max": (None, lambda v: _positive("run.t_star_max", v)),
-    "s_max": (None, lambda v: _positive("run.s_max", v)),
-    "t_star_min": (None, lambda v: _positive("run.t_star_min", v)),
-    "samples": (40, lambda v: _int("run.samples", v, 2)),
-    "spacing": ("log", lambda v: _choice("run.spacing", v, ("log", "linear"))),
-    "initial_temperature_ratio": (1.0, lambda v: _positive("run.initial_temperature_ratio", v)),
-    "initial_distribution": ("maxwellian",
-                             lambda v: _choice("run.initial_distribution", v, ("maxwellian", "uniform"))),
+    "seed": (1, is_integer(0)),
+    "trajectories": (10000, is_integer(1)),
+    "t_star_max": (None, is_positive),
+    "s_max": (None, is_positive),
+    "t_star_min": (None, is_positive),
+    "samples": (40, is_integer(2)),
+    "spacing": ("log", is_one_of("log", "linear")),
+    "initial_temperature_ratio": (1.0, is_positive),
+    "initial_distribution": ("maxwellian", is_one_of("maxwellian", "uniform")),
 }
 
 
-def unknown_key_error(where, key, valid):
-    near = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.5)
-    hint = f"; did you mean {near[0]!r}?" if near else f"; valid keys: {', '.join(sorted(valid))}"
-    return SceneError(f"unknown key {key!r} in {where}{hint}")
-
-
-def validate_table(where, table, schema):
-    """Fill defaults and validate a TOML table against {key: (default, validator)}."""
-    if not isinstance(table, dict):
-        raise SceneError(f"[{where}] must be a table")
-    for key in table:
-        if key not in schema:
-            raise unknown_key_error(f"[{where}]", key, schema)
-    out = {}
-    for key, (default, check) in schema.items():
-        value = table.get(key, default)
-        out[key] = None if value is None else check(value)
-    return out
+def _frozen(table):
+    return MappingProxyType(dict(table))
 
 
 @dataclass(frozen=True)
 class Scene:
+    """A validated scene. Its tables are read-only mappings: a scene is a value."""
     name: str
     engine: str
     description: str
@@ -84,6 +55,10 @@ class Scene:
     observe: tuple
     options: dict = field(default_factory=dict)   # the engine's own table, validated
     source: str = ""
+
+    def __post_init__(self):
+        for table in ("system", "run", "options"):
+            object.__setattr__(self, table, _frozen(getattr(self, table)))
 
     def points(self) -> list[Parameters]:
         """One Parameters per sweep point (Cartesian product of list values)."""
@@ -96,7 +71,6 @@ class Scene:
 
     def output_grid(self, p: Parameters) -> dict:
         """Output times: {'t_star': array or None, 's': array or None} for this point."""
-        from .theory import epsilon, log_time_from_t_star, t_star_from_log_time
         n, spacing = self.run["samples"], self.run["spacing"]
         eps = epsilon(p)
         if self.run["t_star_max"] is not None:
@@ -116,8 +90,8 @@ class Scene:
 
     def to_dict(self) -> dict:
         return {"name": self.name, "engine": self.engine, "description": self.description,
-                "system": self.system, "run": self.run, "observe": {"quantities": list(self.observe)},
-                self.engine: self.options, "source": self.source}
+                "system": dict(self.system), "run": dict(self.run), "observe": {"quantities": list(self.observe)},
+                self.engine: dict(self.options), "source": self.source}
 
 
 def _validate_system(table):
@@ -137,8 +111,14 @@ def _validate_system(table):
     return out
 
 
+def _check_run_keys(cls, given):
+    """A [run] key the engine would ignore is an error, not a silent no-op."""
+    for key in given:
+        if key in cls.ignored_run_keys:
+            raise SceneError(f"run.{key} is not used by engine {cls.name!r}: {cls.ignored_run_keys[key]}")
+
+
 def from_dict(data: dict, source: str = "") -> Scene:
-    from .engines import engine_class, engine_names
     if not isinstance(data, dict):
         raise SceneError("a scene must be a TOML table")
     engine = data.get("engine", "theory")
@@ -173,6 +153,7 @@ def from_dict(data: dict, source: str = "") -> Scene:
     if run["t_star_max"] is None and run["s_max"] is None:
         run["t_star_max"] = 10.0
     cls = engine_class(engine)
+    _check_run_keys(cls, data.get("run", {}))
     options = validate_table(engine, data.get(engine, {}), cls.option_schema)
     scene = Scene(name=name, engine=engine, description=str(data.get("description", "")),
                   system=_validate_system(data.get("system", {})), run=run,

@@ -7,8 +7,6 @@ printed beside it). Writes CSV and PNG:
     python scripts/accuracy_cost_dsmc.py --out runs/accuracy_cost_dsmc [--quick]
 """
 import argparse
-import tempfile
-import time
 from pathlib import Path
 
 import matplotlib
@@ -16,22 +14,18 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from granbrown import plan as pl, scene as sc  # noqa: E402
-from granbrown.engines.dsmc.engine import DSMCEngine  # noqa: E402
+from granbrown.api import run_quietly  # noqa: E402
 from granbrown.results import write_rows  # noqa: E402
 
 SYSTEM = dict(dimension=3, mass_ratio=0.01, alpha=0.5, alpha_g=0.99)
 
 
 def run_once(trajectories, dsmc, seed):
-    scene = sc.from_dict({"name": "accuracy-cost", "engine": "dsmc", "system": SYSTEM,
-                          "run": {"seed": seed, "trajectories": trajectories, "t_star_max": 10.0, "samples": 40},
-                          "observe": {"quantities": ["temperature_ratio", "msd", "diffusion"]}, "dsmc": dsmc})
-    with tempfile.TemporaryDirectory() as tmp:
-        start = time.perf_counter()
-        r = DSMCEngine(scene, pl.resolve(scene), tmp, progress=False).run()[0]
-        wall = time.perf_counter() - start
-    return r, wall
+    scene = {"name": "accuracy-cost", "engine": "dsmc", "system": SYSTEM,
+             "run": {"seed": seed, "trajectories": trajectories, "t_star_max": 10.0, "samples": 40},
+             "observe": {"quantities": ["temperature_ratio", "msd", "diffusion"]}, "dsmc": dsmc}
+    res = run_quietly(scene)
+    return res.points[0], res.wall_time
 
 
 def main():

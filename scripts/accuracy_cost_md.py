@@ -8,8 +8,6 @@ on 2 cores. The reference is the finite-Δ theory at the cooling rate each run m
     python scripts/accuracy_cost_md.py --out runs/accuracy_cost_md [--replicas 16]
 """
 import argparse
-import tempfile
-import time
 from pathlib import Path
 
 import matplotlib
@@ -17,30 +15,33 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from granbrown import plan as pl, scene as sc, theory  # noqa: E402
+from granbrown.api import run_quietly  # noqa: E402
+from granbrown import theory  # noqa: E402
 from granbrown.results import write_rows  # noqa: E402
-from granbrown.engines.md_engine import MDEngine  # noqa: E402
 from granbrown.parameters import Parameters  # noqa: E402
 from granbrown.theory import finite_mass as fm  # noqa: E402
 
-SYSTEM = dict(dimension=2, mass_ratio=0.2, alpha=0.8, alpha_g=0.95)
-BASE = dict(gas_particles=300, solid_fraction=0.05, tracers=2, max_overlap=0.02, steps_per_contact=20.0,
-            hcs_collisions=10)
+SYSTEM = dict(dimension=2, mass_ratio=0.2, alpha=0.8, alpha_g=0.95, solid_fraction=0.05)
+BASE = dict(gas_particles=300, tracers=2, max_overlap=0.02, steps_per_contact=20.0, hcs_collisions=10)
 KNOBS = [("max_overlap", v) for v in (0.005, 0.01, 0.02, 0.05)] + \
         [("steps_per_contact", v) for v in (10.0, 40.0)] + \
         [("solid_fraction", v) for v in (0.02, 0.1)] + \
         [("tracers", v) for v in (1, 6)]
 
 
-def run_once(md, replicas, seed):
-    scene = sc.from_dict({"name": "accuracy-cost-md", "engine": "md", "system": SYSTEM,
-                          "run": {"t_star_max": 8.0, "t_star_min": 0.02, "samples": 40, "spacing": "linear"},
-                          "observe": {"quantities": ["temperature_ratio", "msd", "diffusion"]},
-                          "md": {**md, "replicas": replicas, "seed": seed}})
-    with tempfile.TemporaryDirectory() as tmp:
-        start = time.perf_counter()
-        r = MDEngine(scene, pl.resolve(scene), tmp, progress=False).run()[0]
-        return r, time.perf_counter() - start
+def run_once(knob, value, replicas, seed):
+    """One run of the baseline with `knob` (an [md] key, or the system's solid_fraction) set to value."""
+    system, md = dict(SYSTEM), dict(BASE)
+    if knob in system:
+        system[knob] = value
+    elif knob != "baseline":
+        md[knob] = value
+    scene = {"name": "accuracy-cost-md", "engine": "md", "system": system,
+             "run": {"seed": seed, "t_star_max": 8.0, "t_star_min": 0.02, "samples": 40, "spacing": "linear"},
+             "observe": {"quantities": ["temperature_ratio", "msd", "diffusion"]},
+             "md": {**md, "replicas": replicas}}
+    res = run_quietly(scene)
+    return res.points[0], res.wall_time
 
 
 def main():
@@ -52,8 +53,7 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for i, (knob, value) in enumerate([("baseline", None)] + KNOBS):
-        md = dict(BASE) if knob == "baseline" else {**BASE, knob: value}
-        r, wall = run_once(md, args.replicas, seed=200 + i)
+        r, wall = run_once(knob, value, args.replicas, seed=200 + i)
         s = r.scalars
         p = Parameters(**r.parameters)
         pm = theory.at_epsilon(p, s["epsilon_measured"])

@@ -15,16 +15,16 @@ import numba
 import numpy as np
 
 from granbrown import theory
-from granbrown.engines.dsmc import driver
+from granbrown.engines.dsmc import batches
 from granbrown.parameters import Parameters
 
 
 def compile_times():
     """Cold JIT (empty numba cache) and warm start (cache filled), each in a fresh process."""
     code = ("import time; t = time.perf_counter(); import numpy as np\n"
-            "from granbrown.parameters import Parameters\nfrom granbrown.engines.dsmc import driver\n"
-            "su = driver.setup(Parameters(3, 0.01, 0.5, 0.99), np.array([1.0]))\n"
-            "driver.run_chunk(su, 1, driver.batch_bounds(2, 2), 0, 2)\n"
+            "from granbrown.parameters import Parameters\nfrom granbrown.engines.dsmc import batches\n"
+            "su = batches.setup(Parameters(3, 0.01, 0.5, 0.99), np.array([1.0]))\n"
+            "batches.run_chunk(su, 1, batches.batch_bounds(2, 2), 0, 2)\n"
             "print(time.perf_counter() - t)")
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
@@ -36,12 +36,12 @@ def compile_times():
 def measure(p, t_star_max, trajectories, samples=40, **kw):
     eps = theory.epsilon(p)
     tau = np.geomspace(t_star_max * 1e-3, t_star_max, samples) / (p.a * (1 - eps))
-    su = driver.setup(p, tau, **kw)
+    su = batches.setup(p, tau, **kw)
     batches = min(64, trajectories)
-    bounds = driver.batch_bounds(trajectories, batches)
-    driver.run_chunk(su, 99, driver.batch_bounds(2, 2), 0, 2)        # make sure it is compiled
+    bounds = batches.batch_bounds(trajectories, batches)
+    batches.run_chunk(su, 99, batches.batch_bounds(2, 2), 0, 2)        # make sure it is compiled
     start = time.perf_counter()
-    _, counters, _ = driver.run_chunk(su, 1, bounds, 0, batches)
+    _, counters, _ = batches.run_chunk(su, 1, bounds, 0, batches)
     wall = time.perf_counter() - start
     coll, cand, steps = (int(x) for x in counters.sum(axis=0))
     return wall, coll, cand, steps

@@ -16,14 +16,14 @@ import time
 from pathlib import Path
 
 from granbrown import theory
-from granbrown.md import driver, fidelity
+from granbrown.engines.md import fidelity, names, stages
+from granbrown.engines.md.engine import LATTICE_START
 from granbrown.parameters import Parameters
 
 
 def gas_vars(n, phi, c, steps, folder):
-    return driver.lammps_vars(N=n, phi=phi, seed=1, steps=steps, start="lattice" if n >= 20_000 else "random", prefix=folder / "gas", alpha_g=0.99, kn=c.kn, dt=c.dt,
-                        skin=0.5, T0=1.0, rescale=True, rescale_every=500, thermo_every=500,
-                        inputs=driver.inputs_folder())
+    return names.gas_stage_vars(n, phi, 1, steps, folder / "gas", names.common_vars(0.99, c.kn, c.dt),
+                                start="lattice" if n >= LATTICE_START else "random")
 
 
 def loop_time(log):
@@ -34,14 +34,14 @@ def loop_time(log):
 
 def python_run(n, phi, c, steps, folder):
     start = time.perf_counter()
-    driver.run_stage("gas", folder, gas_vars(n, phi, c, steps, folder), "gas_hcs.in")
+    stages.run_stage("gas", folder, gas_vars(n, phi, c, steps, folder), names.GAS_INPUT)
     return time.perf_counter() - start, loop_time(folder / "gas.log")
 
 
 def lmp_run(n, phi, c, steps, folder, ranks=1):
     lmp = shutil.which("lmp") or str(Path(sys.executable).parent / "lmp")
     log = folder / f"lmp{ranks}.log"
-    cmd = [lmp, "-in", str(driver.inputs_folder() / "gas_hcs.in"), "-log", str(log), "-screen", "none",
+    cmd = [lmp, "-in", str(names.inputs_folder() / names.GAS_INPUT), "-log", str(log), "-screen", "none",
            *gas_vars(n, phi, c, steps, folder)]
     if ranks > 1:
         cmd = [str(Path(sys.executable).parent / "mpiexec"), "-n", str(ranks), *cmd]

@@ -1,6 +1,9 @@
 #!/usr/bin/env python
-"""What LAMMPS's soft contacts cost in accuracy, at resolving precision, for the full-size
-MD scene (fig7-paper: d = 2, Δ = 0.02, α_g = 0.99, α = 0.9 and 0.8, φ = 0.1).
+"""What LAMMPS's soft contacts cost in accuracy, at resolving precision, for the full-size MD
+scenes (Figs. 7–8: d = 2, Δ = 0.02, α_g = 0.99, α = 0.9 and 0.8). The many-body rates are
+measured at φ = 0.1 (the density of fig7-paper-dense), where they are cheap and precise; the
+chosen fidelity (2 % overlap at 3 v_g, 10 steps per contact) is what fig7-paper and
+fig7-paper-dense use.
 
 A tracer plateau from 500 trajectories carries ≈ 2 % statistical error, so its fidelity bias
 cannot be resolved from tracer runs in any affordable time. The bias enters only through
@@ -30,7 +33,7 @@ import numpy as np  # noqa: E402
 
 from analysis.dumps import read_thermo  # noqa: E402
 from granbrown import theory  # noqa: E402
-from granbrown.md import driver, fidelity  # noqa: E402
+from granbrown.engines.md import fidelity, names, stages  # noqa: E402
 from granbrown.parameters import Parameters  # noqa: E402
 from granbrown.results import write_rows  # noqa: E402
 from granbrown.theory import finite_mass as fm  # noqa: E402
@@ -48,16 +51,15 @@ def gas_rates(contact, seed, folder):
     zeta_th = float(theory.gas_cooling_rate(p, n, 1.0))
     steps = int((RELAX + MEASURE) / nu_th / contact.dt)
     every = 100
-    driver.run_stage("gas", folder, driver.lammps_vars(
-        N=N_GAS, phi=PHI, seed=seed, steps=steps, start="random", prefix=folder / "gas", alpha_g=ALPHA_G,
-        kn=contact.kn, dt=contact.dt, skin=0.5, T0=1.0, rescale=True, rescale_every=every, thermo_every=every,
-        inputs=driver.inputs_folder()), "gas_hcs.in")
-    th = read_thermo(folder / "gas_thermo.dat")
-    t = th["TimeStep"] * contact.dt
+    common = names.common_vars(ALPHA_G, contact.kn, contact.dt, rescale_every=every, thermo_every=every)
+    stages.run_stage("gas", folder, names.gas_stage_vars(N_GAS, PHI, seed, steps, folder / "gas", common),
+                     names.GAS_INPUT)
+    th = read_thermo(folder / names.GAS_HISTORY)
+    t = th[names.STEP] * contact.dt
     late = t > RELAX / nu_th
-    zeta = -np.polyfit(t[late], th["v_added"][late], 1)[0] / np.mean(th["v_ke"][late])
-    # c_ncontact counts each touching pair twice; a Hooke contact lasts t_c at any speed
-    nu = np.mean(th["c_ncontact"][late]) / N_GAS / contact.contact_time
+    zeta = -np.polyfit(t[late], th[names.RESCALE_ENERGY][late], 1)[0] / np.mean(th[names.KINETIC_ENERGY][late])
+    # the contact count has each touching pair twice; a Hooke contact lasts t_c at any speed
+    nu = np.mean(th[names.CONTACTS][late]) / N_GAS / contact.contact_time
     return zeta / zeta_th, nu / nu_th
 
 

@@ -9,27 +9,8 @@ import pytest
 from analysis import observables as obs
 from analysis.analyze import TracerEnsemble
 from analysis.dumps import DumpError, read_dump
+from conftest import Z, requires_lammps, write_dump
 from granbrown.cli import main
-
-Z = 4.0
-
-
-def write_dump(path, steps, positions, velocities, box=1000.0, types=None, truncate_last=False):
-    """A LAMMPS custom dump: ITEM: ATOMS id type xu yu zu vx vy vz."""
-    n = positions.shape[1]
-    types = np.full(n, 2) if types is None else types
-    lines = []
-    for f, step in enumerate(steps):
-        lines += ["ITEM: TIMESTEP", str(step), "ITEM: NUMBER OF ATOMS", str(n), "ITEM: BOX BOUNDS pp pp pp",
-                  f"0 {box}", f"0 {box}", "-0.5 0.5", "ITEM: ATOMS id type xu yu zu vx vy vz"]
-        for i in range(n):
-            x, v = positions[f, i], velocities[f, i]
-            lines.append(f"{i + 1} {types[i]} {x[0]:.10g} {x[1]:.10g} {x[2]:.10g} {v[0]:.10g} {v[1]:.10g} {v[2]:.10g}")
-    if truncate_last:
-        lines = lines[:-(n // 2)]
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
 
 def test_jackknife_of_a_mean_is_the_standard_error():
     rng = np.random.default_rng(1)
@@ -129,16 +110,17 @@ def test_bad_dumps_give_clear_errors(tmp_path):
     assert main(["analyze", str(bad), "--dt", "0.1", "--out", str(tmp_path / "o")]) == 2
 
 
+@requires_lammps
 def test_analyze_command_on_a_real_md_dump(tmp_path):
     # a small real run of the md engine's LAMMPS inputs, then granbrown analyze on its dump
-    from granbrown.md import driver, fidelity
+    from granbrown.engines.md import fidelity, stages
     model = fidelity.contact_model(0.95, 0.8, 0.2, max_overlap=0.02)
-    setup = driver.MDSetup(gas_particles=200, solid_fraction=0.05, tracers=4, tracer_mass=5.0, tracer_diameter=1.0,
+    setup = stages.MDSetup(gas_particles=200, solid_fraction=0.05, tracers=4, tracer_mass=5.0, tracer_diameter=1.0,
                            alpha=0.8, alpha_g=0.95, rescale=True, hcs_steps=2000, production_steps=4000,
                            first_dump=10, frames=8, spacing="log", initial_ratio=1.0, rescale_every=500,
                            thermo_every=500, min_distance=0.9, contact=model)
     folder = tmp_path / "run"
-    driver.run_replica(setup, folder, seed=5)
+    stages.run_replica(setup, folder, seed=5)
     out = tmp_path / "an"
     assert main(["analyze", str(folder / "production.dump"), "--dt", str(model.dt), "--tracer-type", "2",
                  "--mass", "5", "--thermo", str(folder / "production_thermo.dat"), "--out", str(out)]) == 0

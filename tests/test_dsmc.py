@@ -8,29 +8,18 @@ import numba
 import numpy as np
 import pytest
 
+from conftest import Z, run_points, scene_dict, within
 from granbrown import plan as pl, scene as sc, theory
-from granbrown.engines.dsmc import driver, kernel
+from granbrown.engines.dsmc import batches, kernel
 from granbrown.engines.dsmc.engine import DSMCEngine
 from granbrown.engines.dsmc.gas import mean_speed, stream_table
 from granbrown.theory import finite_mass as fm
 
-Z = 4.0       # tolerance in standard errors
 PAPER = dict(dimension=3, mass_ratio=0.01, alpha_g=0.99)
 
 
 def run_dsmc(tmp_path, system, run, observe=("temperature_ratio",), dsmc=None, resume=False):
-    data = {"name": "test", "engine": "dsmc", "system": system, "run": {"seed": 7, **run},
-            "observe": {"quantities": list(observe)}, "dsmc": dsmc or {}}
-    scene = sc.from_dict(data)
-    plan = pl.resolve(scene)
-    return DSMCEngine(scene, plan, tmp_path, progress=False, resume=resume).run()
-
-
-def within(sim, err, ref, allowance=0.0):
-    sim, err, ref = map(np.asarray, (sim, err, ref))
-    assert np.all(np.isfinite(sim)) and np.all(err > 0)
-    dev = np.abs(sim - ref)
-    assert np.all(dev <= Z * err + allowance), (sim, err, ref, allowance)
+    return run_points(scene_dict("dsmc", system, {"seed": 7, **run}, observe, dsmc or {}), tmp_path, resume)
 
 
 # --- the bath ---------------------------------------------------------------------------
@@ -50,7 +39,7 @@ def test_sonine_gas_fourth_moment_and_mean_speed(d, alpha_g):
     assert abs(ratios.mean() - 1) > 8 * ratios.std(ddof=1) / 10     # the Sonine shape is resolved
     speed = np.sqrt(c2).reshape(100, -1).mean(axis=1)
     within(speed.mean(), speed.std(ddof=1) / 10, mean_speed(a2, d))
-    if a2 > 0:   # nothing is clipped: the exact linear-in-a₂ moment (physics.md §5)
+    if a2 > 0:   # nothing is clipped: the exact linear-in-a₂ moment (docs/theory.md §5)
         assert mean_speed(a2, d) == pytest.approx(
             math.gamma((d + 1) / 2) / math.gamma(d / 2) * (1 - a2 / 8), rel=1e-12)
     # stream B draws c with weight |c|: E_B[1/|c|] = 1/⟨|c|⟩
@@ -76,7 +65,7 @@ def test_temperature_ratio_follows_finite_mass_theory(paper_run):
 
 
 def test_temperature_ratio_follows_eq_2_23_up_to_the_known_O_delta(paper_run):
-    # allowance = |finite-Δ Sonine − FP| at each t*: the O(Δ) + Sonine-gas effect of physics.md §5
+    # allowance = |finite-Δ Sonine − FP| at each t*: the O(Δ) + Sonine-gas effect of docs/theory.md §5
     p = theory_point(paper_run)
     s = paper_run.series
     fp = theory.temperature_ratio(s["t_star"], p)
@@ -224,7 +213,7 @@ def test_temperature_only_run_computes_no_positions(tmp_path):
     plan = pl.resolve(scene)
     assert "positions" in plan.as_dict()["skipped"]
     su = DSMCEngine._setup(scene, scene.points()[0], plan.points[0])
-    sums, counters, _ = driver.run_chunk(su, 1, driver.batch_bounds(200, 4), 0, 4)
+    sums, counters, _ = batches.run_chunk(su, 1, batches.batch_bounds(200, 4), 0, 4)
     assert not su.flags[2] and np.all(sums["r2"] == 0) and np.all(sums["w4"] == 0) and np.all(sums["w2"] > 0)
 
 
@@ -234,13 +223,13 @@ def test_bit_identical_for_any_thread_count(tmp_path):
                           "observe": {"quantities": ["msd", "fourth_moment"]}})
     plan = pl.resolve(scene)
     su = DSMCEngine._setup(scene, scene.points()[0], plan.points[0])
-    bounds = driver.batch_bounds(300, 6)
+    bounds = batches.batch_bounds(300, 6)
     old = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
-        one = driver.run_chunk(su, 5, bounds, 0, 6)
+        one = batches.run_chunk(su, 5, bounds, 0, 6)
         numba.set_num_threads(max(2, old))
-        two = driver.run_chunk(su, 5, bounds, 0, 6)
+        two = batches.run_chunk(su, 5, bounds, 0, 6)
     finally:
         numba.set_num_threads(old)
     for key in one[0]:
@@ -253,7 +242,7 @@ def test_interrupted_run_resumes_to_the_same_numbers(tmp_path, monkeypatch):
     opts = dict(batches=8, checkpoint_batches=2)
     full = run_dsmc(tmp_path / "full", system, run, ("temperature_ratio", "msd"), opts)[0]
     calls = {"n": 0}
-    real = driver.run_chunk
+    real = batches.run_chunk
 
     def flaky(*args, **kw):
         calls["n"] += 1
@@ -261,15 +250,15 @@ def test_interrupted_run_resumes_to_the_same_numbers(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(*args, **kw)
 
-    monkeypatch.setattr(driver, "run_chunk", flaky)
+    monkeypatch.setattr(batches, "run_chunk", flaky)
     with pytest.raises(KeyboardInterrupt):
         run_dsmc(tmp_path / "cut", system, run, ("temperature_ratio", "msd"), opts)
     saved = np.load(tmp_path / "cut" / "dsmc_point_00.npz")
     assert int(saved["done"]) == 4
-    monkeypatch.setattr(driver, "run_chunk", real)
+    monkeypatch.setattr(batches, "run_chunk", real)
     resumed = run_dsmc(tmp_path / "cut", system, run, ("temperature_ratio", "msd"), opts, resume=True)[0]
-    assert resumed.series["msd_reduced"] == full.series["msd_reduced"]
-    assert resumed.series["temperature_ratio"] == full.series["temperature_ratio"]
+    assert np.array_equal(resumed.series["msd_reduced"], full.series["msd_reduced"])
+    assert np.array_equal(resumed.series["temperature_ratio"], full.series["temperature_ratio"])
     assert resumed.counters["collisions"] == full.counters["collisions"]
 
 

@@ -6,7 +6,7 @@ import sys
 
 def test_lammps_runs_with_granular_package_in_a_clean_environment():
     env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
-    code = ("from granbrown.md.lammps_loader import new_lammps\n"
+    code = ("from granbrown.engines.md.lammps_loader import new_lammps\n"
             "L = new_lammps()\n"
             "assert 'GRANULAR' in L.installed_packages, L.installed_packages\n"
             "L.commands_string('units lj\\ndimension 2\\natom_style sphere\\n"

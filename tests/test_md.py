@@ -11,15 +11,18 @@ import numpy as np
 import pytest
 
 from analysis.dumps import read_thermo
+from conftest import Z, requires_lammps, run_points
 from granbrown import plan as pl, scene as sc, theory
-from granbrown.engines.md_engine import MDEngine
-from granbrown.errors import SceneError
-from granbrown.md import driver, fidelity
-from granbrown.md.lammps_loader import new_lammps
+from granbrown.engines.md import fidelity, names, stages
+from granbrown.engines.md.engine import BACKFLOW_WARN
+from granbrown.engines.md.lammps_loader import new_lammps
+from granbrown.errors import MDError, SceneError
 from granbrown.parameters import Parameters
 from granbrown.theory import finite_mass as fm
+from granbrown.theory.hydrodynamics import backflow_estimate
 
-Z = 4.0
+pytestmark = requires_lammps
+
 
 
 def two_disk(e, tracer_mass, b, model, speed=1.0):
@@ -35,21 +38,14 @@ atom_modify sort 0 0.0
 boundary p p p
 region box block -10 10 -10 10 -0.5 0.5
 create_box 2 box
-create_atoms 1 single {-math.sqrt(1 - b * b) - 0.05} {b} 0
-create_atoms 2 single 0.0 0.0 0
+create_atoms {names.GAS_TYPE} single {-math.sqrt(1 - b * b) - 0.05} {b} 0
+create_atoms {names.TRACER_TYPE} single 0.0 0.0 0
 set type * diameter 1.0
-set type 1 mass 1.0
-set type 2 mass {tracer_mass}
-pair_style granular
-pair_coeff * * hooke {model.kn} {e} damping coeff_restitution tangential linear_nohistory 0.0 0.0
-comm_modify vel yes
-neighbor 1.0 bin
-neigh_modify delay 0 every 1 check yes
+set type {names.GAS_TYPE} mass 1.0
+set type {names.TRACER_TYPE} mass {tracer_mass}
 velocity all set 0 0 0
-set type 1 vx {speed}
-fix 1 all nve
-fix 2 all enforce2d
-timestep {model.dt}
+set type {names.GAS_TYPE} vx {speed}
+{fidelity.contact_script(model.kn, model.dt, e, e)}
 run 0
 """)
     v0 = lmp.numpy.extract_atom("v")[:2, :2].copy()
@@ -99,14 +95,13 @@ def test_gas_follows_haffs_law(tmp_path):
     for seed in range(1, 6):
         folder = tmp_path / f"r{seed}"
         folder.mkdir()
-        driver.run_stage("gas", folder, driver.lammps_vars(
-            N=n_disks, phi=phi, seed=seed, steps=int(3 / zeta0 / c.dt), prefix=folder / "gas", alpha_g=alpha_g,
-            kn=c.kn, dt=c.dt, skin=0.5, T0=1.0, rescale=False, rescale_every=500, thermo_every=200,
-            inputs=driver.inputs_folder()), "gas_hcs.in")
-        th = read_thermo(folder / "gas_thermo.dat")
-        t = th["TimeStep"] * c.dt
+        common = names.common_vars(alpha_g, c.kn, c.dt, rescale=False, thermo_every=200)
+        stages.run_stage("gas", folder, names.gas_stage_vars(n_disks, phi, seed, int(3 / zeta0 / c.dt),
+                                                             folder / "gas", common), names.GAS_INPUT)
+        th = read_thermo(folder / names.GAS_HISTORY)
+        t = th[names.STEP] * c.dt
         late = t > 0.5 / zeta0                                    # after the Maxwellian start relaxed
-        rates.append(2 * np.polyfit(t[late], 1 / np.sqrt(th["v_Tg"][late]), 1)[0])   # 1/√T_g = 1 + ζ0t/2
+        rates.append(2 * np.polyfit(t[late], 1 / np.sqrt(th[names.GAS_TEMPERATURE][late]), 1)[0])   # 1/√T_g = 1 + ζ0t/2
     rates = np.array(rates)
     err = rates.std(ddof=1) / math.sqrt(len(rates))
     assert abs(rates.mean() - zeta0) < Z * err, (rates, zeta0)
@@ -121,7 +116,9 @@ dimension = 2
 mass_ratio = 0.2
 alpha = 0.8
 alpha_g = 0.95
+solid_fraction = 0.05
 [run]
+seed = 3
 t_star_max = 8.0
 t_star_min = 0.02
 samples = 40
@@ -130,12 +127,10 @@ spacing = "linear"
 quantities = ["temperature_ratio", "msd", "fourth_moment", "velocity_distribution"]
 [md]
 gas_particles = 300
-solid_fraction = 0.05
 tracers = 2
 replicas = 10
 max_overlap = 0.02
 hcs_collisions = 10
-seed = 3
 """
 
 
@@ -147,7 +142,7 @@ def tracer_scene():
 def tracer_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("md")
     scene = tracer_scene()
-    return MDEngine(scene, pl.resolve(scene), out, progress=False).run()[0], out
+    return run_points(scene, out)[0], out
 
 
 def test_tracer_temperature_relaxes_to_theory(tracer_run):
@@ -184,7 +179,7 @@ def test_results_record_the_run(tracer_run):
     assert r.counters["replicas"] == 10 and r.counters["trajectories"] == 20
     assert r.scalars["epsilon_nominal"] > 0 and r.scalars["epsilon_measured"] > 0
     assert set(r.extra["contact_model"]) >= {"kn", "dt", "e_gas_tracer_realised"}
-    assert (out / "md_point_00" / "replica_000" / "production.dump").exists()
+    assert (out / "md_point_00" / "replica_000" / names.PRODUCTION_DUMP).exists()
 
 
 def test_velocity_distribution_of_the_last_frame(tracer_run):
@@ -206,19 +201,20 @@ def test_ensemble_restitution_over_impact_parameters_and_speeds(model):
 def test_resume_reuses_finished_replicas(tracer_run):
     r, out = tracer_run
     scene = tracer_scene()
-    again = MDEngine(scene, pl.resolve(scene), out, progress=False, resume=True).run()[0]
-    assert again.series == r.series
-    record = json.loads((out / "md_point_00" / "replica_000" / "done.json").read_text())
+    again = run_points(scene, out, resume=True)[0]
+    assert again.series.keys() == r.series.keys()
+    assert all(np.array_equal(again.series[k], r.series[k], equal_nan=True) for k in r.series)
+    record = json.loads((out / "md_point_00" / "replica_000" / names.DONE).read_text())
     assert record["production_wall_s"] > 0
 
 
 def test_overlap_beyond_bound_stops_with_stage_and_step(tmp_path, model):
-    setup = driver.MDSetup(gas_particles=200, solid_fraction=0.2, tracers=1, tracer_mass=50.0, tracer_diameter=1.0,
+    setup = stages.MDSetup(gas_particles=200, solid_fraction=0.2, tracers=1, tracer_mass=50.0, tracer_diameter=1.0,
                            alpha=0.8, alpha_g=0.9, rescale=True, hcs_steps=100, production_steps=2000,
                            first_dump=10, frames=5, spacing="log", initial_ratio=1.0, rescale_every=100,
                            thermo_every=100, min_distance=0.99999, contact=model)
-    with pytest.raises(driver.MDError, match=r"stage 'production'.*Fix halt condition.*step"):
-        driver.run_replica(setup, tmp_path / "r", seed=1)
+    with pytest.raises(MDError, match=r"stage 'production'.*Fix halt condition.*step"):
+        stages.run_replica(setup, tmp_path / "r", seed=1)
 
 
 @pytest.mark.parametrize("change,match", [
@@ -227,10 +223,15 @@ def test_overlap_beyond_bound_stops_with_stage_and_step(tmp_path, model):
     ({"run": {"s_max": 3.0, "t_star_max": None}}, "t_star_max"),
     ({"md": {"steps_per_contact": 2.0}}, "steps_per_contact"),
     ({"md": {"thermo_every": 300, "rescale_every": 200}}, "multiple"),
+    ({"system": {"solid_fraction": None}}, r"system.solid_fraction must be in \(0, 0.5\] for the md engine.*got 0.0"),
+    ({"run": {"trajectories": 500}}, "run.trajectories is not used by engine 'md'.*md.replicas"),
+    ({"md": {"solid_fraction": 0.1}}, "unknown key 'solid_fraction' in \\[md\\]"),
+    ({"md": {"seed": 3}}, "unknown key 'seed' in \\[md\\]"),
+    ({"md": {"rescale": 1}}, "md.rescale must be true or false; got 1"),
 ])
 def test_bad_md_scenes(change, match):
     data = {"name": "x", "engine": "md",
-            "system": {"dimension": 2, "mass_ratio": 0.02, "alpha": 0.9, "alpha_g": 0.99},
+            "system": {"dimension": 2, "mass_ratio": 0.02, "alpha": 0.9, "alpha_g": 0.99, "solid_fraction": 0.05},
             "run": {"t_star_max": 1.0}, "md": {}}
     for table, values in change.items():
         for k, v in values.items():
@@ -267,15 +268,15 @@ def test_replicas_in_parallel_equal_replicas_in_turn(tracer_run, tmp_path):
     data = tomllib.loads(TRACER_SCENE)
     data["md"]["workers"] = 1
     scene = sc.from_dict(data)
-    serial = MDEngine(scene, pl.resolve(scene), tmp_path, progress=False).run()[0]
-    assert serial.series["temperature_ratio"] == parallel.series["temperature_ratio"]
-    assert serial.series["msd_reduced"] == parallel.series["msd_reduced"]
+    serial = run_points(scene, tmp_path)[0]
+    assert np.array_equal(serial.series["temperature_ratio"], parallel.series["temperature_ratio"])
+    assert np.array_equal(serial.series["msd_reduced"], parallel.series["msd_reduced"])
 
 
 KILL_SETUP = """
-from granbrown.md import driver, fidelity
+from granbrown.engines.md import fidelity, stages
 model = fidelity.contact_model(0.95, 0.8, 0.2, max_overlap=0.02)
-setup = driver.MDSetup(gas_particles=300, solid_fraction=0.05, tracers=3, tracer_mass=5.0, tracer_diameter=1.0,
+setup = stages.MDSetup(gas_particles=300, solid_fraction=0.05, tracers=3, tracer_mass=5.0, tracer_diameter=1.0,
                        alpha=0.8, alpha_g=0.95, rescale=True, hcs_steps=2000, production_steps=400000,
                        first_dump=10, frames=30, spacing="log", initial_ratio=1.0, rescale_every=500,
                        thermo_every=500, min_distance=0.9, contact=model, restart_every=20000)
@@ -293,8 +294,8 @@ def test_kill_minus_9_then_resume_loses_and_duplicates_no_frame(tmp_path):
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     env = {}
     exec(KILL_SETUP, env)
-    driver.run_replica(env["setup"], ref, seed=9)                       # uninterrupted
-    code = KILL_SETUP + f"driver.run_replica(setup, __import__('pathlib').Path({str(cut)!r}), seed=9)\n"
+    stages.run_replica(env["setup"], ref, seed=9)                       # uninterrupted
+    code = KILL_SETUP + f"stages.run_replica(setup, __import__('pathlib').Path({str(cut)!r}), seed=9)\n"
     proc = subprocess.Popen([sys.executable, "-c", code])
     deadline = _time.time() + 120
     while not sorted(cut.glob("production.*.restart")) and _time.time() < deadline and proc.poll() is None:
@@ -302,19 +303,18 @@ def test_kill_minus_9_then_resume_loses_and_duplicates_no_frame(tmp_path):
     _time.sleep(0.3)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    assert not (cut / "done.json").exists(), "the run finished before it could be killed"
+    assert not (cut / names.DONE).exists(), "the run finished before it could be killed"
     latest = max(int(f.name.split(".")[1]) for f in cut.glob("production.*.restart"))
-    record = driver.run_replica(env["setup"], cut, seed=9, resume=True)
+    record = stages.run_replica(env["setup"], cut, seed=9, resume=True)
     assert record["resumed"]
-    a, b = _frames(ref / "production.dump"), _frames(cut / "production.dump")
+    a, b = _frames(ref / names.PRODUCTION_DUMP), _frames(cut / names.PRODUCTION_DUMP)
     assert [s for s, _ in a] == [s for s, _ in b]                       # same steps, none lost, none twice
     assert all(fa == fb for (s, fa), (_, fb) in zip(a, b) if s <= latest)   # before the restart: as written
-    hist = read_thermo(cut / "production_thermo.dat")["TimeStep"]
-    assert np.all(np.diff(hist) > 0) and hist[-1] == read_thermo(ref / "production_thermo.dat")["TimeStep"][-1]
+    hist = read_thermo(cut / names.PRODUCTION_HISTORY)[names.STEP]
+    assert np.all(np.diff(hist) > 0) and hist[-1] == read_thermo(ref / names.PRODUCTION_HISTORY)[names.STEP][-1]
 
 
 def test_backflow_estimate_grows_with_density_and_warns():
-    from granbrown.engines.md_engine import BACKFLOW_WARN, backflow_estimate
     p = Parameters(2, 0.02, 0.9, 0.99)
     paper = backflow_estimate(p, 1.04e-3, 3025)
     dense = backflow_estimate(p, 0.1, 3025)

@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from analysis.paper_figures import SCENE_FIGURES, time_in_mean_free_times
+from granbrown.report.paper_figures import SCENE_FIGURES, time_in_mean_free_times
 from granbrown import theory
 from granbrown.cli import main
 from granbrown.parameters import Parameters

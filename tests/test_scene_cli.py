@@ -141,10 +141,11 @@ def test_report_regenerates_figures_and_table(tmp_path):
 
 
 def test_report_overlays_engines_at_shared_points(tmp_path):
-    body = ('[system]\ndimension = 3\nmass_ratio = 0.01\nalpha = 0.7\nalpha_g = 0.99\n[run]\ntrajectories = 500\n'
+    body = ('[system]\ndimension = 3\nmass_ratio = 0.01\nalpha = 0.7\nalpha_g = 0.99\n[run]\n{trajectories}'
             't_star_max = 5.0\nsamples = 8\n[observe]\nquantities = ["temperature_ratio"]\n')
-    for engine in ("dsmc", "theory"):
-        (tmp_path / f"{engine}.toml").write_text(f'name = "{engine}-scene"\nengine = "{engine}"\n' + body)
+    for engine, trajectories in (("dsmc", "trajectories = 500\n"), ("theory", "")):
+        (tmp_path / f"{engine}.toml").write_text(f'name = "{engine}-scene"\nengine = "{engine}"\n'
+                                                 + body.format(trajectories=trajectories))
         assert main(["run", str(tmp_path / f"{engine}.toml"), "--out", str(tmp_path / engine), "--quiet"]) == 0
     assert main(["report", str(tmp_path / "dsmc"), "--compare", str(tmp_path / "theory")]) == 0
     assert (tmp_path / "dsmc" / "overlay_temperature_ratio.png").stat().st_size > 10_000
@@ -153,7 +154,7 @@ def test_report_overlays_engines_at_shared_points(tmp_path):
 
 
 def test_report_compares_two_runs_of_one_point_in_sigma(tmp_path):
-    from analysis.report import engine_rows
+    from granbrown.report import engine_rows
     body = ('[system]\ndimension = 3\nmass_ratio = 0.01\nalpha = 0.7\nalpha_g = 0.99\n[run]\ntrajectories = 2000\n'
             't_star_max = 5.0\nsamples = 8\nseed = {seed}\n[observe]\nquantities = ["temperature_ratio"]\n')
     runs = []
@@ -166,3 +167,45 @@ def test_report_compares_two_runs_of_one_point_in_sigma(tmp_path):
     assert abs(rows[0][-1]) < 4                      # independent seeds: the same physics within 4σ
     assert main(["report", str(tmp_path / "a"), "--compare", str(tmp_path / "b")]) == 0
     assert "## Engines against each other" in (tmp_path / "a" / "report.md").read_text()
+
+
+def test_a_run_key_the_engine_ignores_is_an_error():
+    with pytest.raises(SceneError, match="run.seed is not used by engine 'theory': closed forms draw no random"):
+        scene_with(run__seed=3)
+    with pytest.raises(SceneError, match="run.trajectories is not used by engine 'theory'"):
+        scene_with(run__trajectories=30)
+
+
+def test_scenes_and_plans_are_values():
+    s = scene_with()
+    with pytest.raises(TypeError):
+        s.run["samples"] = 3                     # read-only tables
+    pp = pl.PointPlan()
+    pp.on("x", "needed")
+    pp.off("x", "not after all")                 # off takes the effect out of the simulated list
+    assert "x" not in pp and pp.skipped == {"x": "not after all"}
+    pp.on("x", "needed again")
+    assert "x" in pp and "x" not in pp.skipped
+
+
+def test_every_check_raises_one_error_shape():
+    from granbrown import validation as v
+    cases = [(v.is_integer(2), 1, "an integer >= 2"), (v.is_in(0.0, 1.0, low_open=True), 0.0, "in (0, 1]"),
+             (v.is_one_of("a", "b"), "c", "one of 'a', 'b'"), (v.is_boolean, "yes", "true or false"),
+             (v.is_positive, float("nan"), "a finite number")]
+    for check, value, allowed in cases:
+        with pytest.raises(ParameterError) as err:
+            check("table.key", value)
+        assert str(err.value) == f"table.key must be {allowed}; got {value!r}"
+
+
+def test_library_entry_point_returns_numpy_series(tmp_path):
+    import numpy as np
+    import granbrown
+    res = granbrown.run_scene(dict(BASE), out=tmp_path, progress=False)
+    pt = res.points[0]
+    assert isinstance(pt.series["temperature_ratio"], np.ndarray) and pt.series["temperature_ratio"].size == 5
+    assert pt.scalar("temperature_ratio_plateau")[0] == pytest.approx(pt.theory["temperature_ratio_fp"])
+    assert (tmp_path / "results.json").exists() and (tmp_path / "report.md").exists()
+    again = granbrown.Results.load(tmp_path)
+    assert np.array_equal(again.points[0].series["t_star"], pt.series["t_star"])

@@ -230,7 +230,7 @@ def test_paper_point_sonine_sits_half_a_percent_above_fp():
     excess = fm.hcs_temperature_ratio(p, "sonine") / theory.asymptotic_temperature_ratio(p) - 1
     assert 0.003 < excess < 0.007
     fp_son = fm.fp_sonine_temperature_ratio(p) / theory.asymptotic_temperature_ratio(p) - 1
-    assert -0.003 < fp_son < -0.001          # physics.md §5: 0.1–0.3 % lower
+    assert -0.003 < fp_son < -0.001          # docs/theory.md §5: 0.1–0.3 % lower
 
 
 @pytest.mark.parametrize("gas", ["maxwell", "sonine"])

@@ -1,12 +1,15 @@
-"""Engine registry: the scene's `engine` string names a class, imported only when used."""
+"""Engine registry: the scene's `engine` string names a class, imported only when used.
+
+Every engine is a package here with the same entry module, `engine.py`: the engine class (its
+option schema, validation, plan entries and `run_point`); its internals sit beside it."""
 from importlib import import_module
 
 from ..errors import SceneError
 
 _REGISTRY = {
-    "theory": "granbrown.engines.theory_engine:TheoryEngine",
+    "theory": "granbrown.engines.theory.engine:TheoryEngine",
     "dsmc": "granbrown.engines.dsmc.engine:DSMCEngine",
-    "md": "granbrown.engines.md_engine:MDEngine",
+    "md": "granbrown.engines.md.engine:MDEngine",
 }
 
 

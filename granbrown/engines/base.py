@@ -26,8 +26,10 @@ class Engine:
     """Subclasses set `name`, `option_schema` and implement `run_point`."""
     name = "base"
     statistical = False
-    #: the engine's own [table] keys → (default, validator)
+    #: the engine's own [table] keys → (default, check(name, value))
     option_schema: dict = {}
+    #: [run] keys that mean nothing to this engine → why (setting one is a SceneError)
+    ignored_run_keys: dict = {}
 
     @classmethod
     def validate_scene(cls, scene) -> None:
@@ -35,7 +37,7 @@ class Engine:
 
     @classmethod
     def amend_plan(cls, scene, p, point_plan) -> None:
-        """Add the engine's own simulated/skipped entries for one point."""
+        """Add the engine's own entries for one point, through point_plan.on / point_plan.off."""
 
     def __init__(self, scene, plan, out_dir, progress=True, resume=False):
         self.scene, self.plan, self.out_dir = scene, plan, Path(out_dir)

@@ -11,6 +11,7 @@ from .fokker_planck import (asymptotic_temperature_ratio, at_epsilon, diffusion_
                             log_time_from_t_star, msd_reduced, reduced_diffusion,
                             require_fp_domain, t_star_from_log_time, t_star_from_time,
                             temperature_ratio, time_from_t_star, zeta_over_gamma_e)
+from .hydrodynamics import backflow_estimate, box_length, shear_instability_length
 from .hcs import cooling_rate, enskog_chi, gas_fourth_moment, haff_temperature, sonine_a2
 from .summary import LEVELS, summarize
 

@@ -40,7 +40,7 @@ def t_minus_one_plus_exp(t):
 
 
 def half_integral_sphere(k: float, d: int) -> float:
-    """∫ dσ̂ Θ(ĝ·σ̂)(ĝ·σ̂)^k over the unit sphere in d dimensions (physics.md §3)."""
+    """∫ dσ̂ Θ(ĝ·σ̂)(ĝ·σ̂)^k over the unit sphere in d dimensions (docs/theory.md §3)."""
     return math.pi ** ((d - 1) / 2) * math.gamma((k + 1) / 2) / math.gamma((k + d) / 2)
 
 

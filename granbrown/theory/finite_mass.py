@@ -1,4 +1,4 @@
-"""Finite mass ratio Δ: the tracer's HCS temperature ratio and diffusion (physics.md §5).
+"""Finite mass ratio Δ: the tracer's HCS temperature ratio and diffusion (docs/theory.md §5).
 
 Tracer Maxwellian at T, gas at T_g, γ = T/T_g. Rates are in units of aγ_e (Eq. 2.9),
 so the HCS condition ζ_T(γ) = ζ reads ζ_T/(aγ_e) = 2ε. Two gases:
@@ -10,6 +10,7 @@ so the HCS condition ζ_T(γ) = ζ reads ζ_T/(aγ_e) = 2ε. Two gases:
 import math
 
 import numpy as np
+from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 from scipy.special import roots_genlaguerre, roots_hermitenorm
 
@@ -112,7 +113,7 @@ def hcs_temperature_ratio(p, gas="sonine"):
 
 
 def fp_sonine_temperature_ratio(p):
-    """Exact Δ → 0 limit with a Sonine bath: a(1 + 3a₂/8)/(1 − a₂/8 − ε) (physics.md §5)."""
+    """Exact Δ → 0 limit with a Sonine bath: a(1 + 3a₂/8)/(1 − a₂/8 − ε) (docs/theory.md §5)."""
     a2 = sonine_a2(p.alpha_g, p.dimension)
     eps = epsilon(p)
     denom = 1 - a2 / 8 - eps
@@ -139,7 +140,6 @@ def temperature_ratio_relaxation(times, p, gas="sonine", initial_ratio=1.0, cloc
     τ = ∫γ_e dt; `clock` names the times given: "t_star" (= a(1−ε)τ, needs ε < 1) or
     "s" (= aετ, needs ε > 0). Tends to Eq. (2.23) as Δ → 0 and to hcs_temperature_ratio.
     """
-    from scipy.integrate import solve_ivp
     _check_gas(gas)
     eps = epsilon(p)
     if clock == "t_star":

@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from ..errors import DomainError, ParameterError
+from ..validation import positive
 from ._numerics import expm1_over_x, log1p_over_x, t_minus_one_plus_exp
 from .hcs import cooling_rate, enskog_chi, sonine_a2, thermal_speed
 
@@ -79,21 +80,15 @@ def asymptotic_temperature_ratio(p):
 def temperature_ratio(t_star, p, initial_ratio=1.0):
     """T(t)/T_g(t) at reduced time t*, Eq. (2.21); initial_ratio = T(0)/T_g(0)."""
     t_star = _nonnegative_times("t_star", t_star)
-    initial_ratio = _positive("initial_temperature_ratio", initial_ratio)
+    initial_ratio = positive("initial_temperature_ratio", initial_ratio)
     asym = asymptotic_temperature_ratio(p)
     return asym + np.exp(-2 * t_star) * (initial_ratio - asym)
-
-
-def _positive(name, x):
-    if isinstance(x, bool) or not np.isfinite(x) or x <= 0:
-        raise ParameterError(name, "a finite number > 0", x)
-    return float(x)
 
 
 def msd_reduced(t_star, p, initial_ratio=1.0):
     """Reduced mean-square displacement l*²(t*), Eq. (2.26) with θ = T(0)/T_∞(0)."""
     t_star = _nonnegative_times("t_star", t_star)
-    theta = _positive("initial_temperature_ratio", initial_ratio) / asymptotic_temperature_ratio(p)
+    theta = positive("initial_temperature_ratio", initial_ratio) / asymptotic_temperature_ratio(p)
     return p.dimension * (t_minus_one_plus_exp(t_star) + 0.5 * (theta - 1) * np.expm1(-t_star) ** 2)
 
 

@@ -1,4 +1,4 @@
-"""The gas: homogeneous cooling state in the first Sonine approximation (physics.md §2, §5)."""
+"""The gas: homogeneous cooling state in the first Sonine approximation (docs/theory.md §2, §5)."""
 import math
 
 import numpy as np
@@ -54,6 +54,6 @@ def gas_fourth_moment(alpha_g, d):
 def sonine_speed_moment_factor(k, a2, d):
     """⟨|c|^k⟩_Sonine / ⟨|c|^k⟩_Maxwell = 1 + a₂ k(k−2)/8 (exact: φ is linear in a₂).
 
-    Gives 1 − a₂/8 for k = 1 (friction) and 1 + 3a₂/8 for k = 3 (noise), physics.md §5.
+    Gives 1 − a₂/8 for k = 1 (friction) and 1 + 3a₂/8 for k = 3 (noise), docs/theory.md §5.
     """
     return 1.0 + a2 * k * (k - 2) / 8.0

@@ -16,30 +16,24 @@ from analysis import observables as obs
 from analysis.ensemble import tracer_series
 from ... import theory
 from ...errors import GranbrownError, SceneError
-from ...parameters import check_range
-from ...scene import _choice, _int
 from ...progress import progress
+from ...validation import is_in, is_integer, is_one_of, is_positive
 from ..base import Engine, PointResult
-from . import driver
-
-
-def _t0(v):
-    return check_range("dsmc.t0", v, 0.0, 1.0, low_open=True)
-
+from . import batches
 
 class DSMCEngine(Engine):
     name = "dsmc"
     statistical = True
     option_schema = {
-        "method": ("exact", lambda v: _choice("dsmc.method", v, driver.METHODS)),
-        "t0": (2e-4, _t0),
-        "step_clock": ("physical", lambda v: _choice("dsmc.step_clock", v, driver.STEP_CLOCKS)),
-        "gas": ("sonine", lambda v: _choice("dsmc.gas", v, ("sonine", "maxwell"))),
-        "batches": (128, lambda v: _int("dsmc.batches", v, 2)),
-        "checkpoint_batches": (32, lambda v: _int("dsmc.checkpoint_batches", v, 1)),
-        "histogram_bins": (30, lambda v: _int("dsmc.histogram_bins", v, 2)),
-        "histogram_max": (3.0, lambda v: check_range("dsmc.histogram_max", v, 0.0, None, low_open=True)),
-        "max_steps_per_trajectory": (100_000_000, lambda v: _int("dsmc.max_steps_per_trajectory", v, 1)),
+        "method": ("exact", is_one_of(*batches.METHODS)),
+        "t0": (2e-4, is_in(0.0, 1.0, low_open=True)),
+        "step_clock": ("physical", is_one_of(*batches.STEP_CLOCKS)),
+        "gas": ("sonine", is_one_of("sonine", "maxwell")),
+        "batches": (128, is_integer(2)),
+        "checkpoint_batches": (32, is_integer(1)),
+        "histogram_bins": (30, is_integer(2)),
+        "histogram_max": (3.0, is_positive),
+        "max_steps_per_trajectory": (100_000_000, is_integer(1)),
     }
 
     @classmethod
@@ -52,7 +46,7 @@ class DSMCEngine(Engine):
                 raise SceneError("dsmc.method = 'fixed-step' measures t0 in units of 1/zeta(0), which needs "
                                  "alpha_g < 1; use method = 'exact' for an elastic gas")
             su = cls._setup(scene, p)
-            steps = driver.fixed_step_count(su)
+            steps = batches.fixed_step_count(su)
             if steps > o["max_steps_per_trajectory"]:
                 raise SceneError(
                     f"dsmc fixed-step with t0 = {o['t0']:g}/zeta(0) on the {o['step_clock']} clock needs "
@@ -69,7 +63,6 @@ class DSMCEngine(Engine):
             pp.on("method", f"fixed-step: t0 = {o['t0']:g}/zeta(0) on the {o['step_clock']} clock "
                             "(the paper's scheme, O(t0) bias)")
         if o["gas"] == "maxwell" and "sonine_gas" in pp:
-            pp.simulated.pop("sonine_gas")
             pp.off("sonine_gas", "the scene asks dsmc.gas = 'maxwell'")
         if theory.epsilon(p) == 0:
             pp.off("log_time", "epsilon = 0: s = ln(1 + zeta(0)t/2) is identically 0, the clock is t*")
@@ -82,8 +75,8 @@ class DSMCEngine(Engine):
         o = scene.options
         grid = scene.output_grid(p)
         wants = (lambda item: item in pp) if pp is not None else (lambda item: True)
-        return driver.setup(
-            p, driver.tau_from_grid(p, grid), method=o["method"],
+        return batches.setup(
+            p, batches.tau_from_grid(p, grid), method=o["method"],
             gas=o["gas"] if theory.sonine_a2(p.alpha_g, p.dimension) != 0 else "maxwell",
             t0=o["t0"], step_clock=o["step_clock"],
             initial_ratio=scene.run["initial_temperature_ratio"],
@@ -121,7 +114,7 @@ class DSMCEngine(Engine):
         o, run = self.scene.options, self.scene.run
         n_traj = run["trajectories"]
         n_batches = min(o["batches"], n_traj)
-        bounds = driver.batch_bounds(n_traj, n_batches)
+        bounds = batches.batch_bounds(n_traj, n_batches)
         keep_speeds = "velocity_histogram" in pp
         state = self._load_checkpoint(index) or {
             "done": np.array(0), "w2": np.zeros((0, su.n_out)), "w4": np.zeros((0, su.n_out)),
@@ -134,7 +127,7 @@ class DSMCEngine(Engine):
             while done < n_batches:
                 stop = min(n_batches, done + o["checkpoint_batches"])
                 start = time.perf_counter()
-                sums, counters, speeds = driver.run_chunk(su, run["seed"], bounds, done, stop, keep_speeds)
+                sums, counters, speeds = batches.run_chunk(su, run["seed"], bounds, done, stop, keep_speeds)
                 elapsed = time.perf_counter() - start
                 state = {k: np.concatenate([state[k], v]) for k, v in
                          (("w2", sums["w2"]), ("w4", sums["w4"]), ("r2", sums["r2"]),

@@ -3,7 +3,7 @@
 In x = c² (c = v₁/v_g) a stream with speed weight |c|^k has density
 x^(p−1) e^(−x) (A + Bx + Cx²)⁺, p = (d+k)/2, from φ(c) ∝ e^(−c²)[1 + a₂S₂(c²)].
 It is sampled by rejection from the positive mixture of Gamma(p), Gamma(p+1), Gamma(p+2).
-Stream A (k = 0) draws c₁ ~ f, stream B (k = 1) draws c₁ ~ |c₁| f / ⟨|c₁|⟩ (physics.md §6).
+Stream A (k = 0) draws c₁ ~ f, stream B (k = 1) draws c₁ ~ |c₁| f / ⟨|c₁|⟩ (docs/theory.md §6).
 """
 import math
 

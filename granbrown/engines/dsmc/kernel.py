@@ -94,7 +94,7 @@ def trajectory_exact(s, d, prm, table, sonine, init_kind, out_tau, flags,
                      sum_w2, sum_w4, sum_r2, counters):
     """One trajectory by event-driven thinning; returns the final speed |w|.
 
-    flags: [temperature, fourth_moment, positions]. Candidates (physics.md §6) come in two
+    flags: [temperature, fourth_moment, positions]. Candidates (docs/theory.md §6) come in two
     streams: B at the constant rate λ⟨|c₁|⟩ (c₁ ~ |c₁|f) and A at the rate λ|w(τ)|
     (c₁ ~ f), accepted with |g|/(|w| + |c₁|). Both are drawn as one Poisson stream of
     constant rate λ(⟨|c₁|⟩ + W), W ≥ |w(τ)| over a short horizon, so each event costs one

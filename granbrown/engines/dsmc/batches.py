@@ -1,4 +1,4 @@
-"""Python side of the DSMC: kernel parameters, batches, chunks. No Python objects reach numba."""
+"""Python side of the DSMC: kernel parameters, trajectory batches and chunks. No Python objects reach numba."""
 from __future__ import annotations
 
 import math

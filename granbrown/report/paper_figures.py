@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from granbrown import theory
-from granbrown.theory.fokker_planck import gas_collision_frequency
+from .. import theory
+from ..theory.fokker_planck import gas_collision_frequency
 
 from .figures import series_figure, sweep_figure, velocity_figure
 

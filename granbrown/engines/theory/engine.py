@@ -1,21 +1,22 @@
 """The theory engine: closed-form predictions on the scene's output grid, no sampling."""
 import numpy as np
 
-from .. import theory
-from .base import Engine, PointResult
+from ... import theory
+from ..base import Engine, PointResult
 
 
 class TheoryEngine(Engine):
     name = "theory"
     statistical = False
     option_schema = {}
+    ignored_run_keys = {"seed": "closed forms draw no random numbers",
+                        "trajectories": "closed forms sample no trajectories"}
 
     @classmethod
     def amend_plan(cls, scene, p, pp):
         pp.off("sampling", "theory engine: closed forms, no trajectories")
         if scene.run["initial_distribution"] != "maxwellian" and "fourth_moment" in pp:
             pp.off("fourth_moment", "no closed form for a non-Gaussian start")
-            pp.simulated.pop("fourth_moment")
 
     def run_point(self, index, p, pp):
         grid = self.scene.output_grid(p)

@@ -7,9 +7,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from granbrown import theory  # noqa: E402
-from granbrown.theory import finite_mass  # noqa: E402
-from granbrown.parameters import Parameters  # noqa: E402
+from .. import theory  # noqa: E402
+from ..errors import GranbrownError  # noqa: E402
+from ..parameters import Parameters  # noqa: E402
+from ..theory import finite_mass  # noqa: E402
 
 #: series key → (y label, theory function of (t*, p, θ0) or None, log y)
 PANELS = {
@@ -142,21 +143,12 @@ def sweep_figure(results, key, out_dir, name=None, title=None):
         try:
             ax.plot(grid, [f(base.replace(**{swept: float(v)})) for v in grid], ["-", "--"][i % 2],
                     color="k", lw=1, label=label)
-        except Exception:        # a level that does not exist here (e.g. FP at ε ≥ 1)
+        except GranbrownError:        # a level that does not exist here (e.g. FP at ε ≥ 1)
             continue
     ax.set_xlabel({"alpha": r"$\alpha$", "mass_ratio": r"$\Delta$", "alpha_g": r"$\alpha_g$"}.get(swept, swept))
     ax.set_ylabel(ylabel)
     ax.set_title(title or results["scene"]["name"] + f": {key} against {swept}", fontsize=9)
     return _save(fig, ax, Path(out_dir) / f"{name or f'{key}_vs_{swept}'}.png")
-
-
-def scene_figures(results, out_dir):
-    """Every figure the results support; returns the written paths."""
-    paths = [series_figure(results, k, out_dir) for k in PANELS] + [velocity_figure(results, out_dir)]
-    paths += [sweep_figure(results, k, out_dir) for k in SWEEP_PANELS]
-    from .paper_figures import paper_figures
-    paths += paper_figures(results, out_dir)
-    return [p for p in paths if p is not None]
 
 
 #: parameters that define "the same point" across engines (φ only changes the time map)

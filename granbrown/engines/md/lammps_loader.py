@@ -44,6 +44,12 @@ def lammps_module():
     return lammps
 
 
+def is_lammps_error(err) -> bool:
+    """The `lammps` module raises a bare Exception (or its MPIAbortException) for a failed
+    command; anything else is a bug of ours and must propagate."""
+    return type(err) is Exception or type(err).__name__ == "MPIAbortException"
+
+
 def new_lammps(args=("-log", "none", "-screen", "none", "-nocite"), comm=None):
     """A fresh LAMMPS instance (quiet by default)."""
     lmp = lammps_module()

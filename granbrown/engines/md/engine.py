@@ -1,112 +1,68 @@
-"""The `md` engine: LAMMPS 2D granular gas with heavy tracers; dumps → shared observables."""
+"""The `md` engine: a LAMMPS 2D granular gas with heavy tracers; dumps → the shared observables."""
 from __future__ import annotations
 
 import math
-import multiprocessing
-import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
 from analysis import observables as obs
 from analysis.dumps import per_atom_samples, read_dump, read_thermo
 from analysis.ensemble import tracer_series
-from .. import theory
-from ..errors import SceneError
-from ..md import fidelity
-from ..md.driver import MDSetup, box_length, run_replica
-from ..parallel import is_root, world_size
-from ..progress import progress
-from ..parameters import check_range
-from ..scene import _int
-from .base import Engine, PointResult
+from ... import theory
+from ...errors import MDError, ParameterError, SceneError
+from ...parallel import is_root
+from ...progress import progress
+from ...theory.hydrodynamics import backflow_estimate, shear_instability_length
+from ...validation import is_boolean, is_in, is_integer, is_positive
+from ..base import Engine, PointResult
+from . import fidelity, names
+from .estimators import hcs_verdict, measured_cooling_rate
+from .replicas import run_replicas
+from .stages import MDSetup
 
 #: gases this large start on a square lattice (random overlap-free insertion is O(N·tries))
 LATTICE_START = 20_000
-#: homogeneity thresholds of driver.gas_state_check (1 = homogeneous, statistical noise ~ 0.2)
-HCS_LIMIT = 3.0
-
-
-def _bool(name):
-    def check(v):
-        if not isinstance(v, bool):
-            raise SceneError(f"{name} must be true or false; got {v!r}")
-        return v
-    return check
-
-
-def _pos(name, low=0.0, high=None):
-    return lambda v: check_range(name, v, low, high, low_open=True)
-
-
-#: shear viscosity of the dilute 2D hard-disk gas, η = √(m_g T_g/π)/(2σ_g), at m_g = σ_g = T_g = 1
-DILUTE_VISCOSITY = math.sqrt(1.0 / math.pi) / 2.0
-
-
-def shear_instability_length(p, density):
-    """L_c = 2π/k_c of the HCS shear mode, k_c² = ζ/(2ν_η), dilute 2D disks (η = √(mT/π)/(2σ))."""
-    zeta = float(theory.gas_cooling_rate(p, density, 1.0))
-    if zeta == 0:
-        return math.inf
-    return 2 * math.pi / math.sqrt(zeta / (2 * DILUTE_VISCOSITY / density))
-
-
-def backflow_estimate(p, solid_fraction, gas_particles):
-    """Correlated collisions (hydrodynamic backflow) that Boltzmann–Lorentz and Enskog leave out.
-
-    A heavy tracer's mobility is kinetic plus hydrodynamic (Hynes–Kapral–Weinberg):
-    1/ξ = 1/ξ_E + 1/ξ_h, ξ_E = Mγ_e the Enskog friction and ξ_h ≈ 4πη/ln(L/σ) the 2D Stokes
-    friction in a periodic box of side L (η of the dilute gas). ξ_E ∝ φ and ξ_h does not, so the
-    correction grows linearly with density: it is why MD must stay near the paper's φ ≈ 10⁻³.
-    Returns (ξ_E/ξ_h, predicted relative shift of T∞/T_g). An order-of-magnitude guide: at
-    φ = 0.1, N = 3025 it predicts friction × 0.48 where fig7-paper-dense measured about 0.54.
-    """
-    n = 4 * solid_fraction / math.pi
-    xi_e = float(theory.friction_coefficient(p, n, 1.0)) / p.mass_ratio
-    xi_h = 4 * math.pi * DILUTE_VISCOSITY / math.log(box_length(gas_particles, solid_fraction) / p.contact_distance)
-    ratio = xi_e / xi_h
-    eps = theory.epsilon(p)
-    eps_eff = eps * (1 + ratio)
-    shift = (1 - eps) / (1 - eps_eff) - 1 if eps_eff < 1 else math.inf
-    return ratio, shift
-
-
 #: predicted T∞/T_g shift beyond which the plan warns that the gas is too dense for the comparison
 BACKFLOW_WARN = 0.01
+#: most solid fraction the md engine accepts (a dilute-to-moderate gas; the box is set by it)
+MAX_SOLID_FRACTION = 0.5
+#: production restart files per run (a killed run loses at most this fraction of its production)
+RESTARTS_PER_RUN = 20
 
 
 class MDEngine(Engine):
     name = "md"
     statistical = True
+    ignored_run_keys = {
+        "trajectories": "it runs md.replicas gases with md.tracers tracers each; set those",
+        "initial_distribution": "its tracers start Maxwellian (LAMMPS velocity create)",
+    }
     option_schema = {
-        "gas_particles": (3025, lambda v: _int("md.gas_particles", v, 16)),
-        "solid_fraction": (0.01, _pos("md.solid_fraction", 0.0, 0.5)),
-        "tracers": (1, lambda v: _int("md.tracers", v, 1)),
-        "replicas": (2, lambda v: _int("md.replicas", v, 1)),
-        "max_overlap": (0.005, _pos("md.max_overlap", 0.0, 0.2)),
-        "approach_speed": (3.0, _pos("md.approach_speed")),
-        "steps_per_contact": (20.0, lambda v: check_range("md.steps_per_contact", v, 5.0, None)),
-        "rescale": (True, _bool("md.rescale")),
-        "rescale_every": (500, lambda v: _int("md.rescale_every", v, 1)),
-        "thermo_every": (500, lambda v: _int("md.thermo_every", v, 1)),
-        "hcs_collisions": (20.0, _pos("md.hcs_collisions")),
-        "seed": (1, lambda v: _int("md.seed", v, 1)),
-        "workers": (0, lambda v: _int("md.workers", v, 0)),    # replicas run at once; 0 = one per core
-        "histogram_bins": (12, lambda v: _int("md.histogram_bins", v, 2)),
-        "histogram_max": (3.0, _pos("md.histogram_max")),
+        "gas_particles": (3025, is_integer(16)),
+        "tracers": (1, is_integer(1)),
+        "replicas": (2, is_integer(1)),
+        "max_overlap": (0.005, is_in(0.0, 0.2, low_open=True)),
+        "approach_speed": (3.0, is_positive),
+        "steps_per_contact": (20.0, is_in(5.0, None)),
+        "rescale": (True, is_boolean),
+        "rescale_every": (500, is_integer(1)),
+        "thermo_every": (500, is_integer(1)),
+        "hcs_collisions": (20.0, is_positive),
+        "workers": (0, is_integer(0)),    # replicas run at once; 0 = one per core
+        "histogram_bins": (12, is_integer(2)),
+        "histogram_max": (3.0, is_positive),
     }
 
     @classmethod
     def validate_scene(cls, scene):
         o = scene.options
-        sys_ = scene.system
-        if sys_["dimension"] != 2:
-            raise SceneError(f"the md engine simulates 2D disks: system.dimension must be 2; got {sys_['dimension']}")
-        phi = sys_["solid_fraction"]
-        if phi not in (0, 0.0) and phi != o["solid_fraction"]:
-            raise SceneError(f"system.solid_fraction = {phi} contradicts md.solid_fraction = {o['solid_fraction']}; "
-                             "the MD box sets it: give md.solid_fraction only")
-        sys_["solid_fraction"] = o["solid_fraction"]
+        if scene.system["dimension"] != 2:
+            raise SceneError(f"the md engine simulates 2D disks: system.dimension must be 2; "
+                             f"got {scene.system['dimension']}")
+        for p in scene.points():
+            if not 0 < p.solid_fraction <= MAX_SOLID_FRACTION:
+                raise ParameterError("system.solid_fraction", f"in (0, {MAX_SOLID_FRACTION:g}] for the md engine "
+                                     "(it sets the box)", p.solid_fraction)
         if scene.run["t_star_max"] is None:
             raise SceneError("the md engine needs run.t_star_max (epsilon < 1): its dumps are mapped to t*")
         n_gas = o["gas_particles"]
@@ -126,11 +82,11 @@ class MDEngine(Engine):
         o = scene.options
         pp.on("contacts", f"soft Hooke disks: peak overlap {o['max_overlap']:g} sigma at "
                           f"{o['approach_speed']:g} v_g, {o['steps_per_contact']:g} steps per contact")
-        ratio, shift = backflow_estimate(p, o["solid_fraction"], o["gas_particles"])
+        ratio, shift = backflow_estimate(p, p.solid_fraction, o["gas_particles"])
         note = (f"correlated collisions (backflow), not in the theory: estimated xi_E/xi_h = {ratio:.3g}, "
                 f"T_inf/T_g shifted by {100 * shift:+.2g} % (Hynes-Kapral-Weinberg estimate)")
         if shift > BACKFLOW_WARN:
-            note += f"; WARNING: above {100 * BACKFLOW_WARN:g} %: lower md.solid_fraction to compare with theory"
+            note += f"; WARNING: above {100 * BACKFLOW_WARN:g} %: lower system.solid_fraction to compare with theory"
         pp.on("correlated_collisions", note)
         if o["rescale"]:
             pp.on("rescaled_hcs", f"all velocities rescaled every {o['rescale_every']} steps to T_g = 1; "
@@ -145,7 +101,7 @@ class MDEngine(Engine):
         o, run = self.scene.options, self.scene.run
         contact = fidelity.contact_model(p.alpha_g, p.alpha, p.mass_ratio, o["max_overlap"], o["approach_speed"],
                                          o["steps_per_contact"])
-        n = 4 * o["solid_fraction"] / math.pi                       # number density, σ_g = 1
+        n = 4 * p.solid_fraction / math.pi                       # number density, σ_g = 1
         eps = theory.require_fp_domain(p)
         ge = float(theory.friction_coefficient(p, n, 1.0))
         rate = p.a * (1 - eps) * ge                                 # dt*/dt at T_g = 1
@@ -157,42 +113,43 @@ class MDEngine(Engine):
         mean_free_time = 1 / float(theory.fokker_planck.gas_collision_frequency(p, n, 1.0))
         production_steps = int(math.ceil(t_max / contact.dt))
         setup = MDSetup(
-            gas_particles=o["gas_particles"], solid_fraction=o["solid_fraction"], tracers=o["tracers"],
+            gas_particles=o["gas_particles"], solid_fraction=p.solid_fraction, tracers=o["tracers"],
             tracer_mass=1 / p.mass_ratio, tracer_diameter=p.size_ratio, alpha=p.alpha, alpha_g=p.alpha_g,
             rescale=o["rescale"], hcs_steps=int(math.ceil(o["hcs_collisions"] * mean_free_time / contact.dt)),
             production_steps=production_steps, first_dump=max(1, int(t_min / contact.dt)),
             frames=run["samples"], spacing=run["spacing"], initial_ratio=run["initial_temperature_ratio"],
-            rescale_every=o["rescale_every"], thermo_every=o["thermo_every"], min_distance=0.9, contact=contact,
+            rescale_every=o["rescale_every"], thermo_every=o["thermo_every"], min_distance=names.MIN_DISTANCE,
+            contact=contact,
             start="lattice" if o["gas_particles"] >= LATTICE_START else "random",
-            restart_every=o["thermo_every"] * max(1, production_steps // (20 * o["thermo_every"])))
+            restart_every=o["thermo_every"] * max(1, production_steps // (RESTARTS_PER_RUN * o["thermo_every"])))
         folders = [self.out_dir / f"md_point_{index:02d}" / f"replica_{r:03d}" for r in range(o["replicas"])]
-        seeds = [o["seed"] * 100003 + 1000 * index + r + 1 for r in range(o["replicas"])]
+        seeds = [names.replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
         for folder in folders:
-            if not self.resume and (folder / "done.json").exists() and is_root():
-                (folder / "done.json").unlink()
+            if not self.resume and (folder / names.DONE).exists() and is_root():
+                (folder / names.DONE).unlink()
         bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
-        records = _run_replicas(setup, folders, seeds, o["workers"], bar, self.resume)
+        records = run_replicas(setup, folders, seeds, o["workers"], bar, self.resume)
         bar.close()
         if not is_root():
             return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
         # rank 0 (or the only process) reads the dumps LAMMPS wrote
-        trajs = [read_dump(f / "production.dump", contact.dt, atom_type=2) for f in folders]
-        thermos = [read_thermo(f / "production_thermo.dat") for f in folders]
+        trajs = [read_dump(f / names.PRODUCTION_DUMP, contact.dt, atom_type=names.TRACER_TYPE) for f in folders]
+        thermos = [read_thermo(f / names.PRODUCTION_HISTORY) for f in folders]
         return self._results(p, pp, setup, n, records, trajs, thermos)
 
     def _results(self, p, pp, setup, n, records, trajs, thermos):
         d, dt = 2, setup.contact.dt
         steps = trajs[0].steps
         if any(t.steps.shape != steps.shape or np.any(t.steps != steps) for t in trajs):
-            raise SceneError("replicas dumped different frames; rerun without --resume")
+            raise MDError("replicas dumped different frames; rerun without --resume")
         # the gas temperature the run had, at every frame; its √T_g integral is the clock
         times = steps * dt
-        tg = np.mean([np.interp(steps, th["TimeStep"], th["v_Tg"]) for th in thermos], axis=0)
-        tgrid = thermos[0]["TimeStep"] * dt
-        tg_grid = np.mean([th["v_Tg"] for th in thermos], axis=0)
+        tg = np.mean([np.interp(steps, th[names.STEP], th[names.GAS_TEMPERATURE]) for th in thermos], axis=0)
+        tgrid = thermos[0][names.STEP] * dt
+        tg_grid = np.mean([th[names.GAS_TEMPERATURE] for th in thermos], axis=0)
         clock_frames = obs.collision_clock(tgrid, tg_grid, times)
         eps_nominal = theory.epsilon(p)
-        zeta_measured = _measured_cooling_rate(thermos, dt, setup.rescale)
+        zeta_measured = measured_cooling_rate(thermos, dt, setup.rescale)
         ge = float(theory.friction_coefficient(p, n, 1.0))
         eps_measured = zeta_measured / (2 * p.a * ge)
         pm = theory.at_epsilon(p, eps_measured)
@@ -216,22 +173,16 @@ class MDEngine(Engine):
             edges, ratio, err = obs.speed_distribution(speeds, d, o["histogram_bins"], o["histogram_max"])
             series.update(velocity_distribution=ratio.tolist(), velocity_distribution_stderr=err.tolist(),
                           velocity_distribution_bin_edges=edges.tolist())
-        checks = [(rec["gas_check"], "after the HCS stage") for rec in records] + \
-                 [(rec["production_check"], "at the end of production") for rec in records]
-        worst = max(checks, key=lambda c: max(c[0]["flow_ratio"], c[0]["density_ratio"]))
         box_ratio = setup.box_length / shear_instability_length(p, n)
-        hcs_ok = max(worst[0]["flow_ratio"], worst[0]["density_ratio"]) < HCS_LIMIT and box_ratio < 1
-        reason = None if hcs_ok else (
-            f"flow ratio {worst[0]['flow_ratio']:.2f}, density ratio {worst[0]['density_ratio']:.2f} "
-            f"{worst[1]} (homogeneous: about 1, limit {HCS_LIMIT}); box/L_shear = {box_ratio:.2f}")
+        hcs_ok, reason, flow_max, density_max = hcs_verdict(records, box_ratio)
         backflow, backflow_shift = backflow_estimate(p, setup.solid_fraction, setup.gas_particles)
         scalars.update(backflow_ratio_estimate=backflow, backflow_temperature_shift_estimate=backflow_shift,
                        dilute_ok=backflow_shift <= BACKFLOW_WARN)
         scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, hcs_ok=hcs_ok,
                        hcs_reason=reason, box_over_shear_length=box_ratio,
-                       flow_ratio_max=worst[0]["flow_ratio"], density_ratio_max=worst[0]["density_ratio"])
+                       flow_ratio_max=flow_max, density_ratio_max=density_max)
         gas = {"time": tgrid.tolist(), "gas_temperature": tg_grid.tolist(),
-               "gas_collisions_per_particle": (np.mean([th["c_ncontact"] for th in thermos], axis=0).cumsum()
+               "gas_collisions_per_particle": (np.mean([th[names.CONTACTS] for th in thermos], axis=0).cumsum()
                                                * setup.thermo_every * dt / setup.contact.contact_time
                                                / setup.gas_particles).tolist()}
         wall = sum(r["gas_wall_s"] + r["production_wall_s"] for r in records)
@@ -245,42 +196,3 @@ class MDEngine(Engine):
         summary["epsilon_nominal"] = eps_nominal
         return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,
                            counters=counters, extra={"gas_history": gas, "contact_model": setup.contact.as_dict()})
-
-
-def _run_replicas(setup, folders, seeds, workers, bar, resume):
-    """Replicas one after another (under mpiexec: LAMMPS splits each over the ranks), or
-    `workers` serial LAMMPS processes at once. Each replica depends only on its seed."""
-    if world_size() > 1:
-        workers = 1
-    workers = workers or os.cpu_count() or 1
-    workers = min(workers, len(folders))
-    if workers == 1:
-        records = []
-        for folder, seed in zip(folders, seeds):
-            records.append(run_replica(setup, folder, seed, resume))
-            bar.update(1)
-        return records
-    ctx = multiprocessing.get_context("spawn")      # no fork after MPI was initialised here
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = [pool.submit(run_replica, setup, folder, seed, resume) for folder, seed in zip(folders, seeds)]
-        for future in as_completed(futures):
-            future.result()
-            bar.update(1)
-        return [f.result() for f in futures]
-
-
-def _measured_cooling_rate(thermos, dt, rescaled):
-    """ζ at T_g = 1 from the run: energy the rescaling put back per unit time over the kinetic
-    energy (rescaled runs), or the slope of 1/√T_g (Haff's law) otherwise."""
-    rates = []
-    for th in thermos:
-        t = th["TimeStep"] * dt
-        half = t >= 0.1 * t[-1]                 # skip the first transient after the tracers appear
-        if rescaled:
-            slope = np.polyfit(t[half], th["v_added"][half], 1)[0]
-            rates.append(-slope / np.mean(th["v_ke"][half]) / math.sqrt(np.mean(th["v_Tg"][half])))
-        else:
-            rates.append(2 * np.polyfit(t, 1 / np.sqrt(th["v_Tg"]), 1)[0])
-    return float(np.mean(rates))
-
-

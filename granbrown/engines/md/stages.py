@@ -5,19 +5,16 @@ import json
 import math
 import time
 from dataclasses import asdict, dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import GranbrownError
-from ..parallel import is_root
+from ...errors import MDError
+from ...parallel import is_root
+from ...theory.hydrodynamics import box_length
+from . import names
 from .fidelity import ContactModel
-from .lammps_loader import new_lammps
-
-
-class MDError(GranbrownError):
-    """A LAMMPS run that failed or left the regime the engine can trust."""
+from .lammps_loader import is_lammps_error, new_lammps
 
 
 @dataclass(frozen=True)
@@ -47,31 +44,20 @@ class MDSetup:
     def box_length(self):
         return box_length(self.gas_particles, self.solid_fraction)
 
-
-def box_length(gas_particles, solid_fraction):
-    """Side of the square periodic box holding N unit disks at solid fraction φ."""
-    return math.sqrt(gas_particles * math.pi / (4 * solid_fraction))
-
-
-def inputs_folder() -> Path:
-    return Path(str(resources.files("lammps_inputs")))
-
-
-def lammps_vars(**kw):
-    """-var NAME VALUE command-line arguments for every keyword (booleans as 0/1)."""
-    args = []
-    for k, v in kw.items():
-        args += ["-var", k, str(int(v) if isinstance(v, bool) else v)]
-    return args
+    def common_vars(self):
+        return names.common_vars(self.alpha_g, self.contact.kn, self.contact.dt, self.rescale,
+                                 self.rescale_every, self.thermo_every)
 
 
 def run_stage(stage, folder, args, input_file):
     log = folder / f"{stage}.log"
     lmp = new_lammps(["-log", str(log), "-screen", "none", "-nocite", *args])
     try:
-        lmp.file(str(inputs_folder() / input_file))
+        lmp.file(str(names.inputs_folder() / input_file))
         state = gas_state_check(lmp)
     except Exception as err:
+        if not is_lammps_error(err):
+            raise
         text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise MDError(f"LAMMPS stage {stage!r} in {folder} failed: {text} (log: {log})") from None
     finally:
@@ -89,7 +75,7 @@ def gas_state_check(lmp, particles_per_cell=20):
     x = np.array(lmp.gather_atoms("x", 1, 3)).reshape(n, 3)[:, :2]
     v = np.array(lmp.gather_atoms("v", 1, 3)).reshape(n, 3)[:, :2]
     types = np.array(lmp.gather_atoms("type", 0, 1))
-    gas = types == 1
+    gas = types == names.GAS_TYPE
     x, v = x[gas], v[gas]
     box = lmp.extract_box()
     lo, hi = np.array(box[0][:2]), np.array(box[1][:2])
@@ -159,43 +145,42 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
     the continued run appends; frames before it are kept as written.
     """
     folder.mkdir(parents=True, exist_ok=True)
-    done = folder / "done.json"
+    done = folder / names.DONE
     if done.exists():
         return json.loads(done.read_text())
-    c = setup.contact
-    common = dict(alpha_g=setup.alpha_g, kn=c.kn, dt=c.dt, skin=0.5, T0=1.0, rescale=setup.rescale,
-                  rescale_every=setup.rescale_every, thermo_every=setup.thermo_every, inputs=inputs_folder())
+    common = setup.common_vars()
     production = dict(
-        restart=folder / "gas.restart", K=setup.tracers, M=setup.tracer_mass, sigma=setup.tracer_diameter,
-        alpha=setup.alpha, seed=seed + 7919, steps=setup.production_steps, first_dump=setup.first_dump,
-        frames=setup.frames, spacing=setup.spacing, ratio0=setup.initial_ratio, min_distance=setup.min_distance,
-        restart_every=setup.restart_every, prefix=folder / "production", **common)
-    restarts = sorted(folder.glob("production.*.restart"), key=_step_of)
+        restart=folder / names.GAS_RESTART, K=setup.tracers, M=setup.tracer_mass, sigma=setup.tracer_diameter,
+        alpha=setup.alpha, seed=seed + names.TRACER_SEED_OFFSET, steps=setup.production_steps,
+        first_dump=setup.first_dump, frames=setup.frames, spacing=setup.spacing, ratio0=setup.initial_ratio,
+        min_distance=setup.min_distance, restart_every=setup.restart_every, prefix=folder / "production", **common)
+    restarts = sorted(folder.glob(names.PRODUCTION_RESTARTS), key=_step_of)
+    dump, history = folder / names.PRODUCTION_DUMP, folder / names.PRODUCTION_HISTORY
     start = time.perf_counter()
-    if resume and restarts and (folder / "gas.restart").exists():
+    if resume and restarts and (folder / names.GAS_RESTART).exists():
         latest = restarts[-1]
         if is_root():
-            _trim_dump(folder / "production.dump", _step_of(latest))
-            _trim_history(folder / "production_thermo.dat", _step_of(latest))
-        gas_check = json.loads((folder / "gas_check.json").read_text())
+            _trim_dump(dump, _step_of(latest))
+            _trim_history(history, _step_of(latest))
+        gas_check = json.loads((folder / names.GAS_CHECK).read_text())
         mid = time.perf_counter()
-        prod_check = run_stage("production", folder, lammps_vars(resume=1, resume_from=latest, **production),
-                                "production.in")
+        prod_check = run_stage("production", folder, names.lammps_vars(resume=1, resume_from=latest, **production),
+                               names.PRODUCTION_INPUT)
     else:
         for old in restarts:
             old.unlink()
-        gas_check = run_stage("gas", folder, lammps_vars(
-            N=setup.gas_particles, phi=setup.solid_fraction, seed=seed, steps=setup.hcs_steps, start=setup.start,
-            prefix=folder / "gas", **common), "gas_hcs.in")
+        gas_check = run_stage("gas", folder, names.gas_stage_vars(
+            setup.gas_particles, setup.solid_fraction, seed, setup.hcs_steps, folder / "gas", common, setup.start),
+            names.GAS_INPUT)
         if is_root():
-            (folder / "gas_check.json").write_text(json.dumps(gas_check))
+            (folder / names.GAS_CHECK).write_text(json.dumps(gas_check))
         mid = time.perf_counter()
-        prod_check = run_stage("production", folder, lammps_vars(**production), "production.in")
+        prod_check = run_stage("production", folder, names.lammps_vars(**production), names.PRODUCTION_INPUT)
     end = time.perf_counter()
     if is_root():
-        _trim_dump(folder / "production.dump", setup.production_steps)     # one copy of every frame
-        _trim_history(folder / "production_thermo.dat", setup.production_steps)
-        for old in folder.glob("production.*.restart"):
+        _trim_dump(dump, setup.production_steps)     # one copy of every frame
+        _trim_history(history, setup.production_steps)
+        for old in folder.glob(names.PRODUCTION_RESTARTS):
             old.unlink()
     record = {"seed": seed, "gas_wall_s": mid - start, "production_wall_s": end - mid, "resumed": bool(
         resume and restarts), "gas_check": gas_check, "production_check": prod_check, "setup": asdict(setup)}

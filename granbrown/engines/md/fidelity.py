@@ -16,7 +16,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.special import roots_genlaguerre
 
-from ..errors import GranbrownError
+from ...errors import MDError, ParameterError
+from . import names
 from .lammps_loader import new_lammps
 
 GAS_GAS_REDUCED_MASS = 0.5
@@ -45,8 +46,17 @@ def stiffness(max_overlap, approach_speed, temperature=1.0):
     return GAS_GAS_REDUCED_MASS * u**2 / max_overlap**2
 
 
+def contact_script(kn, dt, e_gg, e_gt):
+    """LAMMPS commands that set the production contact model (lammps_inputs/contacts.in) on
+    atoms that already exist: the calibration runs and the tests use the same file."""
+    return "\n".join([f"variable kn index {kn}", f"variable e_gg index {e_gg}", f"variable e_gt index {e_gt}",
+                      f"variable skin index {names.SKIN}", f"variable dt index {dt}",
+                      f"include {names.inputs_folder() / names.CONTACTS_INPUT}"])
+
+
 def _collide(e_input, kn, dt, tracer_mass, speeds, impacts, gaps, spacing=8.0):
-    """Independent two-disk collisions in one LAMMPS run, each pair far from the others.
+    """Independent two-disk collisions in one LAMMPS run, each pair far from the others, with
+    the production contact model (contacts.in) at gas–tracer restitution e_input.
 
     Pair k: a gas disk (mass 1) moving at speeds[k] along x towards a resting disk of
     tracer_mass, impact parameter impacts[k] (in σ), starting gaps[k] before contact.
@@ -68,20 +78,15 @@ create_box 2 box
 """)
         for k in range(pairs):
             cx, cy = spacing * (k % side), spacing * (k // side)
-            lmp.command(f"create_atoms 1 single {cx - math.sqrt(1 - impacts[k] ** 2) - gaps[k]} {cy + impacts[k]} 0")
-            lmp.command(f"create_atoms 2 single {cx} {cy} 0")
+            lmp.command(f"create_atoms {names.GAS_TYPE} single {cx - math.sqrt(1 - impacts[k] ** 2) - gaps[k]} "
+                        f"{cy + impacts[k]} 0")
+            lmp.command(f"create_atoms {names.TRACER_TYPE} single {cx} {cy} 0")
         lmp.commands_string(f"""
 set type * diameter 1.0
-set type 1 mass 1.0
-set type 2 mass {tracer_mass}
-pair_style granular
-pair_coeff * * hooke {kn} {e_input} damping coeff_restitution tangential linear_nohistory 0.0 0.0
-comm_modify vel yes
-neighbor 0.5 bin
+set type {names.GAS_TYPE} mass 1.0
+set type {names.TRACER_TYPE} mass {tracer_mass}
 velocity all set 0 0 0
-fix 1 all nve
-fix 2 all enforce2d
-timestep {dt}
+{contact_script(kn, dt, e_input, e_input)}
 """)
         for k in range(pairs):
             lmp.command(f"set atom {2 * k + 1} vx {speeds[k]}")
@@ -128,14 +133,14 @@ def ensemble_restitution(e_input, kn, dt, tracer_mass=1.0, tracer_temperature=1.
     hard = 0.5 * m_eff * gg**2 * (1 - bb**2)
     one_minus_e2 = float(np.sum(ww * lost) / np.sum(ww * hard))
     if not 0 <= one_minus_e2 <= 1:
-        raise GranbrownError(f"soft-contact energy loss outside [0, 1] of the normal energy: {one_minus_e2}")
+        raise MDError(f"soft-contact energy loss outside [0, 1] of the normal energy: {one_minus_e2}")
     return math.sqrt(1 - one_minus_e2)
 
 
 def contact_model(alpha_g, alpha, mass_ratio, max_overlap=0.005, approach_speed=3.0,
                   steps_per_contact=20.0, temperature=1.0):
     if steps_per_contact < 5:
-        raise GranbrownError(f"md.steps_per_contact must be >= 5 for a resolved contact; got {steps_per_contact}")
+        raise ParameterError("md.steps_per_contact", ">= 5 for a resolved contact", steps_per_contact)
     kn = stiffness(max_overlap, approach_speed, temperature)
     tc = math.pi * math.sqrt(GAS_GAS_REDUCED_MASS / kn)
     dt = tc / steps_per_contact

@@ -5,18 +5,26 @@ from pathlib import Path
 
 import numpy as np
 
-from granbrown import theory
-from granbrown.errors import GranbrownError
-from granbrown.parameters import Parameters
-from granbrown.theory import finite_mass
-
-from .figures import overlay_figures, scene_figures
+from .. import theory
+from ..errors import GranbrownError
+from ..parameters import Parameters
+from ..theory import finite_mass
+from .figures import PANELS, SAME_POINT, SWEEP_PANELS, overlay_figures, series_figure, sweep_figure, velocity_figure
+from .paper_figures import paper_figures
 
 #: simulation scalar → theory entries it is compared with (level labels in the table)
 COMPARISONS = {
     "temperature_ratio_plateau": ("temperature_ratio_sonine", "temperature_ratio_maxwell", "temperature_ratio_fp"),
     "reduced_diffusion": ("reduced_diffusion_maxwell", "reduced_diffusion"),
 }
+
+
+def scene_figures(results, out_dir):
+    """Every figure the results support, the paper's among them; returns the written paths."""
+    paths = [series_figure(results, k, out_dir) for k in PANELS] + [velocity_figure(results, out_dir)]
+    paths += [sweep_figure(results, k, out_dir) for k in SWEEP_PANELS]
+    paths += paper_figures(results, out_dir)
+    return [p for p in paths if p is not None]
 
 
 def point_labels(points):
@@ -92,7 +100,6 @@ def series_rows(results):
 def engine_rows(results_list):
     """Scalars that several runs measured at the same point: (point, quantity, run A, value ± err,
     run B, value ± err, (A − B)/√(σ_A² + σ_B²))."""
-    from .figures import SAME_POINT
     groups = {}
     for results in results_list:
         for pt in results["points"]:

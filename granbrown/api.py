@@ -1,0 +1,68 @@
+"""The library entry point: what the command line, the scripts, the tests and a notebook call.
+
+    import granbrown
+    res = granbrown.run_scene("fig1", out="runs/fig1", overrides=["run.trajectories=20000"])
+    pt = res.points[0]
+    pt.series["t_star"], pt.series["temperature_ratio"], pt.scalar("temperature_ratio_plateau")
+"""
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+from . import results as rs
+from .engines import engine_class
+from .parallel import barrier, is_root
+from .plan import resolve
+from .report import write_report
+from .scene import Scene, apply_overrides, from_dict, load
+
+
+def load_scene(scene_or_path, overrides=()) -> Scene:
+    """A Scene from a built-in name, a TOML path, a dict, or a Scene (overrides: `TABLE.KEY=VALUE`)."""
+    if isinstance(scene_or_path, Scene):
+        if overrides:
+            return from_dict(apply_overrides(_editable(scene_or_path), overrides), scene_or_path.source)
+        return scene_or_path
+    if isinstance(scene_or_path, dict):
+        return from_dict(apply_overrides(dict(scene_or_path), overrides), "dict")
+    return load(None if scene_or_path is None else str(scene_or_path), overrides)
+
+
+def _editable(scene: Scene) -> dict:
+    data = scene.to_dict()
+    data.pop("source", None)
+    return data
+
+
+def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress=True, report=True):
+    """Run a scene and write its results folder; returns `Results` (None on MPI ranks other than 0).
+
+    out: the folder (default runs/SCENE); resume: continue an interrupted run in `out`;
+    report: also write report.md and the figures."""
+    scene = load_scene(scene_or_path, overrides)
+    plan = resolve(scene)
+    out = Path(out or Path("runs") / scene.name)
+    out.mkdir(parents=True, exist_ok=True)
+    engine = engine_class(scene.engine)(scene, plan, out, progress=progress, resume=resume)
+    start = time.perf_counter()
+    point_results = engine.run()
+    wall = time.perf_counter() - start
+    if not is_root():            # MPI: only rank 0 writes results; the others wait for it
+        barrier()
+        return None
+    data = rs.assemble(scene, plan, scene.engine, wall, point_results)
+    paths = rs.write(data, out)
+    if report:
+        path, figures = write_report(out)
+        paths += [path, *figures]
+    barrier()
+    return rs.Results(data, paths)
+
+
+def run_quietly(scene_or_path, overrides=()):
+    """Run a scene with no progress bars and no report in a temporary folder that is removed
+    afterwards: the studies and benchmarks that want numbers, not files."""
+    with tempfile.TemporaryDirectory() as tmp:
+        return run_scene(scene_or_path, out=tmp, overrides=overrides, progress=False, report=False)

@@ -1,0 +1,1 @@
+"""The theory engine: closed forms on the scene output grid."""
