@@ -113,3 +113,27 @@ def msd_time_origins(positions, max_lag=None):
     removed = np.concatenate([np.zeros((k, 1)), head[:, :lags - 1] + tail[:, :lags - 1]], axis=1)
     pairs = f - np.arange(lags)
     return (2 * d2.sum(axis=1, keepdims=True) - removed - 2 * auto) / pairs
+
+
+def homogeneity(positions, velocities, lo, hi, particles_per_cell=20):
+    """Coarse-grained flow energy and density fluctuations of a gas against a homogeneous state.
+
+    positions, velocities: (N, d) in a periodic box [lo, hi). flow_ratio: Σ_cells N_c|u_c|² /
+    Σ_i |v_i − ū|², divided by its homogeneous value (cells/N); density_ratio: Var(N_c)/⟨N_c⟩
+    (Poisson: ≈ 1). Both ≫ 1 mean vortices or clusters. Returns {cells, flow_ratio, density_ratio}.
+    """
+    x, v = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
+    n, d = x.shape
+    lo, hi = np.asarray(lo, dtype=float)[:d], np.asarray(hi, dtype=float)[:d]
+    m = max(2, int((n / particles_per_cell) ** (1.0 / d)))
+    cell = np.floor((x - lo) / (hi - lo) * m).astype(int) % m
+    index = np.ravel_multi_index(tuple(cell.T), (m,) * d)
+    cells = m**d
+    counts = np.bincount(index, minlength=cells).astype(float)
+    v = v - v.mean(axis=0)
+    mom = np.stack([np.bincount(index, weights=v[:, k], minlength=cells) for k in range(d)], axis=1)
+    occupied = counts > 0
+    flow = np.sum(np.sum(mom[occupied] ** 2, axis=1) / counts[occupied])
+    thermal = np.sum(v**2)
+    return {"cells": cells, "flow_ratio": float(flow / thermal / (cells / n)) if thermal > 0 else math.inf,
+            "density_ratio": float(counts.var() / counts.mean())}

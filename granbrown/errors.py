@@ -27,8 +27,16 @@ class MDError(GranbrownError):
     """A LAMMPS run that failed or left the regime the md engine can trust."""
 
 
+class SimulationError(GranbrownError):
+    """An event-driven run that cannot go on: a full box, a gas at rest, an exhausted event budget."""
+
+
+class InelasticCollapseError(SimulationError):
+    """Infinitely many collisions in finite time; the message names the pair and the time."""
+
+
 #: what the command line reports in one line (exit code 2) instead of a traceback
 USER_ERRORS = (GranbrownError, AnalysisError)
 
 __all__ = ["AnalysisError", "DumpError", "GranbrownError", "ParameterError", "DomainError", "SceneError",
-           "MDError", "USER_ERRORS"]
+           "MDError", "SimulationError", "InelasticCollapseError", "USER_ERRORS"]

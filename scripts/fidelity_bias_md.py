@@ -1,9 +1,9 @@
 #!/usr/bin/env python
 """What LAMMPS's soft contacts cost in accuracy, at resolving precision, for the full-size MD
 scenes (Figs. 7–8: d = 2, Δ = 0.02, α_g = 0.99, α = 0.9 and 0.8). The many-body rates are
-measured at φ = 0.1 (the density of fig7-paper-dense), where they are cheap and precise; the
-chosen fidelity (2 % overlap at 3 v_g, 10 steps per contact) is what fig7-paper and
-fig7-paper-dense use.
+measured at φ = 0.1 (the density of fig7-md-dense), where they are cheap and precise; the
+chosen fidelity (2 % overlap at 3 v_g, 10 steps per contact) is what fig7-md-paper and
+fig7-md-dense use.
 
 A tracer plateau from 500 trajectories carries ≈ 2 % statistical error, so its fidelity bias
 cannot be resolved from tracer runs in any affordable time. The bias enters only through

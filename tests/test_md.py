@@ -14,7 +14,7 @@ from analysis.dumps import read_thermo
 from conftest import Z, requires_lammps, run_points
 from granbrown import plan as pl, scene as sc, theory
 from granbrown.engines.md import fidelity, names, stages
-from granbrown.engines.md.engine import BACKFLOW_WARN
+from granbrown.engines.gas_tracers import BACKFLOW_WARN
 from granbrown.engines.md.lammps_loader import new_lammps
 from granbrown.errors import MDError, SceneError
 from granbrown.parameters import Parameters
@@ -322,5 +322,25 @@ def test_backflow_estimate_grows_with_density_and_warns():
     # xi_E ∝ chi·phi, xi_h ∝ 1/ln L: the ratio is close to linear in phi at low density
     low, double = backflow_estimate(p, 1e-3, 3025)[0], backflow_estimate(p, 2e-3, 3025)[0]
     assert 1.9 < double / low < 2.1
-    scene = sc.load("fig7-paper-dense")
+    scene = sc.load("fig7-md-dense")
     assert "WARNING" in pl.resolve(scene).points[0].simulated["correlated_collisions"]
+
+
+def test_edmd_agrees_with_md_on_the_same_tracer_scene(tracer_run, tmp_path):
+    """The same scene by exact hard disks: agreement within 4σ plus each engine's stated
+    finite-gas momentum share (the soft-contact bias itself is below these errors)."""
+    md, _ = tracer_run
+    data = tomllib.loads(TRACER_SCENE)
+    data["engine"] = "edmd"
+    data["edmd"] = {k: data["md"][k] for k in ("gas_particles", "tracers", "replicas", "hcs_collisions")}
+    data["edmd"]["replicas"] = 40
+    del data["md"]
+    ed = run_points(data, tmp_path)[0]
+    allowance = ed.scalars["momentum_share"]
+    a, ea = md.scalars["temperature_ratio_plateau"], md.scalars["temperature_ratio_plateau_stderr"]
+    b, eb = ed.scalar("temperature_ratio_plateau")
+    assert abs(a - b) < Z * math.hypot(ea, eb) + allowance * b, (a, ea, b, eb)
+    late = np.asarray(md.series["t_star"]) > 4
+    d = np.asarray(md.series["msd_reduced"])[late] - ed.series["msd_reduced"][late]
+    e = np.hypot(np.asarray(md.series["msd_reduced_stderr"])[late], ed.series["msd_reduced_stderr"][late])
+    assert np.all(np.abs(d) < Z * e + allowance * ed.series["msd_reduced"][late])

@@ -31,7 +31,7 @@ def test_dsmc_scene_makes_its_paper_figure(name, tmp_path):
 
 def test_md_scene_makes_figs_7_and_8(tmp_path):
     out = tmp_path / "fig7"
-    assert main(["run", "fig7", "--out", str(out), "--quiet", "--set", "md.replicas=2",
+    assert main(["run", "fig7-md", "--out", str(out), "--quiet", "--set", "md.replicas=2",
                  "--set", "run.t_star_max=2.0", "--set", "run.samples=10"]) == 0
     assert (out / "paper_fig7.png").is_file() and (out / "paper_fig8.png").is_file()
     results = json.loads((out / "results.json").read_text())
@@ -40,6 +40,19 @@ def test_md_scene_makes_figs_7_and_8(tmp_path):
         assert sc["epsilon_measured"] > 0 and sc["epsilon_nominal"] > 0 and "hcs_ok" in sc
         assert np.all(np.isfinite(pt["series"]["msd_reduced"]))
     assert "## Time series against theory" in (out / "report.md").read_text()
+
+
+@pytest.mark.parametrize("name", ["fig7", "fig8"])
+def test_edmd_paper_scenes_make_figs_7_and_8(name, tmp_path):
+    """The paper's own MD (edmd) at its parameters, cut down: fewer runs, a smaller gas, t* to 3."""
+    out = tmp_path / name
+    assert main(["run", name, "--out", str(out), "--quiet", "--set", "edmd.replicas=4",
+                 "--set", "edmd.gas_particles=400", "--set", "run.t_star_max=3.0", "--set", "run.samples=10"]) == 0
+    assert (out / "paper_fig8.png").is_file() and ((out / "paper_fig7.png").is_file() or name == "fig8")
+    results = json.loads((out / "results.json").read_text())
+    assert results["engine"] == "edmd"
+    for pt in results["points"]:
+        assert pt["scalars"]["max_overlap"] < 1e-9 and np.all(np.isfinite(pt["series"]["temperature_ratio"]))
 
 
 def test_fig3_time_axis_is_in_mean_free_times():

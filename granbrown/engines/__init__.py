@@ -10,6 +10,7 @@ _REGISTRY = {
     "theory": "granbrown.engines.theory.engine:TheoryEngine",
     "dsmc": "granbrown.engines.dsmc.engine:DSMCEngine",
     "md": "granbrown.engines.md.engine:MDEngine",
+    "edmd": "granbrown.engines.edmd.engine:EDMDEngine",
 }
 
 

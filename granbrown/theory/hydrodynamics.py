@@ -11,9 +11,19 @@ from . import fokker_planck as fp
 DILUTE_VISCOSITY = math.sqrt(1.0 / math.pi) / 2.0
 
 
-def box_length(gas_particles, solid_fraction):
-    """Side of the square periodic box holding N unit disks at solid fraction φ."""
-    return math.sqrt(gas_particles * math.pi / (4 * solid_fraction))
+def particle_volume(d):
+    """Area (d = 2) or volume (d = 3) of a unit-diameter disk or sphere."""
+    return math.pi / 4 if d == 2 else math.pi / 6
+
+
+def number_density(solid_fraction, d=2):
+    """n of unit particles at solid fraction φ."""
+    return solid_fraction / particle_volume(d)
+
+
+def box_length(gas_particles, solid_fraction, d=2):
+    """Side of the periodic square (cube) holding N unit disks (spheres) at solid fraction φ."""
+    return (gas_particles * particle_volume(d) / solid_fraction) ** (1.0 / d)
 
 
 def shear_instability_length(p, density):
@@ -32,9 +42,9 @@ def backflow_estimate(p, solid_fraction, gas_particles):
     friction in a periodic box of side L (η of the dilute gas). ξ_E ∝ φ and ξ_h does not, so the
     correction grows linearly with density: it is why MD must stay near the paper's φ ≈ 10⁻³.
     Returns (ξ_E/ξ_h, predicted relative shift of T∞/T_g). An order-of-magnitude guide: at
-    φ = 0.1, N = 3025 it predicts friction × 0.48 where fig7-paper-dense measured about 0.54.
+    φ = 0.1, N = 3025 it predicts friction × 0.48 where fig7-md-dense measured about 0.54.
     """
-    n = 4 * solid_fraction / math.pi
+    n = number_density(solid_fraction)
     xi_e = float(fp.friction_coefficient(p, n, 1.0)) / p.mass_ratio
     xi_h = 4 * math.pi * DILUTE_VISCOSITY / math.log(box_length(gas_particles, solid_fraction) / p.contact_distance)
     ratio = xi_e / xi_h

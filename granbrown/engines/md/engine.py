@@ -6,24 +6,23 @@ import math
 import numpy as np
 
 from analysis import observables as obs
-from analysis.dumps import per_atom_samples, read_dump, read_thermo
-from analysis.ensemble import tracer_series
+from analysis.dumps import read_dump, read_thermo
 from ... import theory
 from ...errors import MDError, ParameterError, SceneError
 from ...parallel import is_root
 from ...progress import progress
-from ...theory.hydrodynamics import backflow_estimate, shear_instability_length
+from ...theory.hydrodynamics import number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
 from ..base import Engine, PointResult
+from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, hcs_verdict, ignored_run_keys, plan_correlated_collisions,
+                           replica_seed, tracer_observables, validate_tracers)
+from ..workers import run_units
 from . import fidelity, names
-from .estimators import hcs_verdict, measured_cooling_rate
-from .replicas import run_replicas
-from .stages import MDSetup
+from .estimators import measured_cooling_rate
+from .stages import MDSetup, run_replica
 
 #: gases this large start on a square lattice (random overlap-free insertion is O(N·tries))
 LATTICE_START = 20_000
-#: predicted T∞/T_g shift beyond which the plan warns that the gas is too dense for the comparison
-BACKFLOW_WARN = 0.01
 #: most solid fraction the md engine accepts (a dilute-to-moderate gas; the box is set by it)
 MAX_SOLID_FRACTION = 0.5
 #: production restart files per run (a killed run loses at most this fraction of its production)
@@ -33,24 +32,15 @@ RESTARTS_PER_RUN = 20
 class MDEngine(Engine):
     name = "md"
     statistical = True
-    ignored_run_keys = {
-        "trajectories": "it runs md.replicas gases with md.tracers tracers each; set those",
-        "initial_distribution": "its tracers start Maxwellian (LAMMPS velocity create)",
-    }
+    ignored_run_keys = ignored_run_keys("md")
     option_schema = {
-        "gas_particles": (3025, is_integer(16)),
-        "tracers": (1, is_integer(1)),
-        "replicas": (2, is_integer(1)),
+        **GAS_OPTIONS,
         "max_overlap": (0.005, is_in(0.0, 0.2, low_open=True)),
         "approach_speed": (3.0, is_positive),
         "steps_per_contact": (20.0, is_in(5.0, None)),
         "rescale": (True, is_boolean),
         "rescale_every": (500, is_integer(1)),
         "thermo_every": (500, is_integer(1)),
-        "hcs_collisions": (20.0, is_positive),
-        "workers": (0, is_integer(0)),    # replicas run at once; 0 = one per core
-        "histogram_bins": (12, is_integer(2)),
-        "histogram_max": (3.0, is_positive),
     }
 
     @classmethod
@@ -73,21 +63,14 @@ class MDEngine(Engine):
         if o["rescale"] and o["thermo_every"] % o["rescale_every"]:
             raise SceneError(f"md.thermo_every = {o['thermo_every']} must be a multiple of md.rescale_every = "
                              f"{o['rescale_every']} (the rescaling energy is recorded on those steps)")
-        if o["tracers"] * 10 > o["gas_particles"]:
-            raise SceneError(f"md.tracers = {o['tracers']} is too many for {o['gas_particles']} gas disks "
-                             "(keep tracers <= gas_particles/10; their dissipation heats the comparison)")
+        validate_tracers("md", o)
 
     @classmethod
     def amend_plan(cls, scene, p, pp):
         o = scene.options
         pp.on("contacts", f"soft Hooke disks: peak overlap {o['max_overlap']:g} sigma at "
                           f"{o['approach_speed']:g} v_g, {o['steps_per_contact']:g} steps per contact")
-        ratio, shift = backflow_estimate(p, p.solid_fraction, o["gas_particles"])
-        note = (f"correlated collisions (backflow), not in the theory: estimated xi_E/xi_h = {ratio:.3g}, "
-                f"T_inf/T_g shifted by {100 * shift:+.2g} % (Hynes-Kapral-Weinberg estimate)")
-        if shift > BACKFLOW_WARN:
-            note += f"; WARNING: above {100 * BACKFLOW_WARN:g} %: lower system.solid_fraction to compare with theory"
-        pp.on("correlated_collisions", note)
+        plan_correlated_collisions(pp, p, o["gas_particles"])
         if o["rescale"]:
             pp.on("rescaled_hcs", f"all velocities rescaled every {o['rescale_every']} steps to T_g = 1; "
                                   "time mapped through the measured T_g")
@@ -101,7 +84,7 @@ class MDEngine(Engine):
         o, run = self.scene.options, self.scene.run
         contact = fidelity.contact_model(p.alpha_g, p.alpha, p.mass_ratio, o["max_overlap"], o["approach_speed"],
                                          o["steps_per_contact"])
-        n = 4 * p.solid_fraction / math.pi                       # number density, σ_g = 1
+        n = number_density(p.solid_fraction)
         eps = theory.require_fp_domain(p)
         ge = float(theory.friction_coefficient(p, n, 1.0))
         rate = p.a * (1 - eps) * ge                                 # dt*/dt at T_g = 1
@@ -123,12 +106,13 @@ class MDEngine(Engine):
             start="lattice" if o["gas_particles"] >= LATTICE_START else "random",
             restart_every=o["thermo_every"] * max(1, production_steps // (RESTARTS_PER_RUN * o["thermo_every"])))
         folders = [self.out_dir / f"md_point_{index:02d}" / f"replica_{r:03d}" for r in range(o["replicas"])]
-        seeds = [names.replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
+        seeds = [replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
         for folder in folders:
             if not self.resume and (folder / names.DONE).exists() and is_root():
                 (folder / names.DONE).unlink()
         bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
-        records = run_replicas(setup, folders, seeds, o["workers"], bar, self.resume)
+        records = run_units(run_replica, [(setup, f, s, self.resume) for f, s in zip(folders, seeds)],
+                            o["workers"], bar)
         bar.close()
         if not is_root():
             return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
@@ -150,34 +134,14 @@ class MDEngine(Engine):
         clock_frames = obs.collision_clock(tgrid, tg_grid, times)
         eps_nominal = theory.epsilon(p)
         zeta_measured = measured_cooling_rate(thermos, dt, setup.rescale)
-        ge = float(theory.friction_coefficient(p, n, 1.0))
-        eps_measured = zeta_measured / (2 * p.a * ge)
+        eps_measured = zeta_measured / (2 * p.a * float(theory.friction_coefficient(p, n, 1.0)))
         pm = theory.at_epsilon(p, eps_measured)
-        rate = p.a * (1 - eps_measured) * ge
-        t_star = rate * clock_frames
-        v0 = math.sqrt(p.a / (1 - eps_measured) * 2 * p.mass_ratio)    # at T_g = 1
-        kappa = rate / v0
-        # batches: single tracer trajectories (tracers of one gas are independent to O(K/N))
-        v2, r2 = per_atom_samples(trajs, d)
-        sums, counts = {"v2": v2, "v4": v2**2, "r2": r2}, np.ones(v2.shape[0])
-        keep = t_star > 0
-        series, scalars = tracer_series({k: v[:, keep] for k, v in sums.items()}, counts, d=d,
-                                        mass=setup.tracer_mass, gas_temperature=tg[keep], x=t_star[keep],
-                                        msd_factor=kappa**2, temperature="tracer_temperature" in pp,
-                                        fourth_moment="fourth_moment" in pp, positions="positions" in pp,
-                                        diffusion="diffusion_fit" in pp)
-        series = {"t_star": t_star[keep].tolist(), "time": times[keep].tolist(), **series}
-        if "velocity_histogram" in pp:      # independent tracers at the last frame, thermal-speed units
-            o = self.scene.options
-            speeds = np.concatenate([np.linalg.norm(t.velocities[-1][:, :d], axis=1) for t in trajs])
-            edges, ratio, err = obs.speed_distribution(speeds, d, o["histogram_bins"], o["histogram_max"])
-            series.update(velocity_distribution=ratio.tolist(), velocity_distribution_stderr=err.tolist(),
-                          velocity_distribution_bin_edges=edges.tolist())
+        series, scalars, keep, trajectories = tracer_observables(p, pp, trajs, clock_frames, tg, eps_measured, n,
+                                                                 setup.tracer_mass, self.scene.options)
+        series = {"t_star": series.pop("t_star"), "time": times[keep].tolist(), **series}
         box_ratio = setup.box_length / shear_instability_length(p, n)
         hcs_ok, reason, flow_max, density_max = hcs_verdict(records, box_ratio)
-        backflow, backflow_shift = backflow_estimate(p, setup.solid_fraction, setup.gas_particles)
-        scalars.update(backflow_ratio_estimate=backflow, backflow_temperature_shift_estimate=backflow_shift,
-                       dilute_ok=backflow_shift <= BACKFLOW_WARN)
+        scalars.update(backflow_scalars(p, setup.gas_particles))
         scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, hcs_ok=hcs_ok,
                        hcs_reason=reason, box_over_shear_length=box_ratio,
                        flow_ratio_max=flow_max, density_ratio_max=density_max)
@@ -188,7 +152,7 @@ class MDEngine(Engine):
         wall = sum(r["gas_wall_s"] + r["production_wall_s"] for r in records)
         atoms = setup.gas_particles
         counters = {"replicas": len(records), "tracers_per_gas": setup.tracers,
-                    "trajectories": int(len(counts)),
+                    "trajectories": trajectories,
                     "hcs_steps": setup.hcs_steps, "production_steps": setup.production_steps,
                     "wall_s": wall, "atom_steps_per_s": atoms * (setup.hcs_steps + setup.production_steps)
                     * len(records) / wall}

@@ -34,14 +34,8 @@ SKIN = 0.5                         # neighbor skin, in σ_g
 GAS_TEMPERATURE_SET = 1.0          # T_g(0), and the rescaling target
 MIN_DISTANCE = 0.9                 # production halts when two disks overlap by more than 10 % of σ
 
-# seeds: replica r of point i in a scene with run.seed = s, and its tracers' own stream
-SEED_PER_SCENE = 100003
-SEED_PER_POINT = 1000
+# the tracers' own LAMMPS seed, beside a replica's gas seed (gas_tracers.replica_seed)
 TRACER_SEED_OFFSET = 7919
-
-
-def replica_seed(scene_seed, point, replica):
-    return scene_seed * SEED_PER_SCENE + SEED_PER_POINT * point + replica + 1
 
 
 def inputs_folder() -> Path:

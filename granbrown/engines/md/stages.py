@@ -2,30 +2,24 @@
 from __future__ import annotations
 
 import json
-import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
+from analysis.observables import homogeneity
 from ...errors import MDError
 from ...parallel import is_root
 from ...theory.hydrodynamics import box_length
+from ..gas_tracers import GasTracerSetup
 from . import names
 from .fidelity import ContactModel
 from .lammps_loader import is_lammps_error, new_lammps
 
 
 @dataclass(frozen=True)
-class MDSetup:
-    gas_particles: int
-    solid_fraction: float
-    tracers: int
-    tracer_mass: float
-    tracer_diameter: float
-    alpha: float
-    alpha_g: float
+class MDSetup(GasTracerSetup):
     rescale: bool
     hcs_steps: int
     production_steps: int
@@ -65,33 +59,16 @@ def run_stage(stage, folder, args, input_file):
     return state
 
 
-def gas_state_check(lmp, particles_per_cell=20):
-    """Coarse-grained flow energy and density fluctuations of the gas against a homogeneous state.
-
-    flow_ratio: Σ_cells N_c|u_c|² / Σ_i |v_i − ū|², divided by its homogeneous value (cells/N);
-    density_ratio: Var(N_c)/⟨N_c⟩ (Poisson: ≈ 1). Both ≫ 1 mean vortices or clusters.
-    """
+def gas_state_check(lmp):
+    """Homogeneity of the gas disks of a LAMMPS run (analysis.observables.homogeneity)."""
     n = lmp.get_natoms()
     x = np.array(lmp.gather_atoms("x", 1, 3)).reshape(n, 3)[:, :2]
     v = np.array(lmp.gather_atoms("v", 1, 3)).reshape(n, 3)[:, :2]
-    types = np.array(lmp.gather_atoms("type", 0, 1))
-    gas = types == names.GAS_TYPE
-    x, v = x[gas], v[gas]
-    box = lmp.extract_box()
-    lo, hi = np.array(box[0][:2]), np.array(box[1][:2])
-    m = max(2, int(math.sqrt(x.shape[0] / particles_per_cell)))
-    cell = np.floor((x - lo) / (hi - lo) * m).astype(int) % m
-    index = cell[:, 0] * m + cell[:, 1]
-    counts = np.bincount(index, minlength=m * m).astype(float)
-    v = v - v.mean(axis=0)
-    mom = np.stack([np.bincount(index, weights=v[:, k], minlength=m * m) for k in range(2)], axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        flow = np.nansum(np.sum(mom**2, axis=1) / np.where(counts > 0, counts, np.nan))
-    thermal = np.sum(v**2)
-    if not np.isfinite(thermal):
+    gas = np.array(lmp.gather_atoms("type", 0, 1)) == names.GAS_TYPE
+    if not np.all(np.isfinite(v[gas])):
         raise MDError("NaN or infinite velocities in the gas")
-    return {"cells": m * m, "flow_ratio": float(flow / thermal / (m * m / x.shape[0])),
-            "density_ratio": float(counts.var() / counts.mean())}
+    box = lmp.extract_box()
+    return homogeneity(x[gas], v[gas], box[0], box[1])
 
 
 def _step_of(restart_file: Path) -> int:

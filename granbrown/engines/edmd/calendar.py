@@ -1,0 +1,69 @@
+"""The event calendar: an indexed binary min-heap with one slot per particle.
+
+heap[k] is the particle at heap position k and hk[k] its event time (kept in heap order, so a
+sift compares contiguous keys); where[i] is the position of particle i. Changing one key costs
+O(log N); the earliest event is (heap[0], hk[0]).
+"""
+import numba as nb
+
+
+@nb.njit(cache=True, error_model="numpy")
+def sift_up(heap, hk, where, k):
+    i, t = heap[k], hk[k]
+    while k > 0:
+        parent = (k - 1) >> 1
+        if hk[parent] <= t:
+            break
+        heap[k], hk[k] = heap[parent], hk[parent]
+        where[heap[k]] = k
+        k = parent
+    heap[k], hk[k] = i, t
+    where[i] = k
+
+
+@nb.njit(cache=True, error_model="numpy")
+def sift_down(heap, hk, where, k):
+    n = heap.shape[0]
+    i, t = heap[k], hk[k]
+    while True:
+        child = 2 * k + 1
+        if child >= n:
+            break
+        if child + 1 < n and hk[child + 1] < hk[child]:
+            child += 1
+        if hk[child] >= t:
+            break
+        heap[k], hk[k] = heap[child], hk[child]
+        where[heap[k]] = k
+        k = child
+    heap[k], hk[k] = i, t
+    where[i] = k
+
+
+@nb.njit(cache=True, error_model="numpy")
+def set_key(heap, hk, where, i, t):
+    """Give particle i the event time t and restore the heap."""
+    k = where[i]
+    old = hk[k]
+    hk[k] = t
+    if t < old:
+        sift_up(heap, hk, where, k)
+    else:
+        sift_down(heap, hk, where, k)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def key_of(hk, where, i):
+    return hk[where[i]]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def build(heap, hk, where, key):
+    """Heapify all particles with the event times key[i] (O(N))."""
+    n = heap.shape[0]
+    for i in range(n):
+        heap[i] = i
+        hk[i] = key[i]
+        where[i] = i
+    for k in range(n // 2 - 1, -1, -1):
+        sift_down(heap, hk, where, k)

@@ -1,0 +1,204 @@
+"""The `edmd` engine: exact event-driven MD of inelastic hard disks or spheres with heavy tracers
+(the paper's own MD method); tracer samples → the shared observables."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+
+import numpy as np
+
+from analysis.dumps import Trajectory
+from ... import theory
+from ...errors import GranbrownError, SceneError
+from ...parallel import is_root
+from ...progress import progress
+from ...theory.hydrodynamics import box_length, number_density, shear_instability_length
+from ...validation import is_boolean, is_in, is_integer, is_positive
+from ..base import Engine, PointResult
+from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, hcs_verdict, ignored_run_keys, plan_correlated_collisions,
+                           replica_seed, tracer_observables, validate_tracers)
+from ..workers import run_units
+from .dump import write_tracer_dump
+from .replica import EDMDSetup, run_replica
+
+#: a replica's event budget per particle and unit of the collision clock at T_g = 1 (×100 the mean rate)
+EVENTS_PER_COLLISION_BUDGET = 100
+#: most solid fraction a random insertion reaches reliably (d = 2; 3D: 0.3)
+MAX_SOLID_FRACTION = {2: 0.5, 3: 0.3}
+
+
+class EDMDEngine(Engine):
+    name = "edmd"
+    statistical = True
+    ignored_run_keys = ignored_run_keys("edmd")
+    option_schema = {
+        **GAS_OPTIONS,
+        "collapse_time": (1e-6, is_in(0.0, 1.0)),        # TC model t_c, in mean free times (0: off)
+        "cell_particles": (1.0, is_positive),            # gas particles per cell: sets the cell side
+        "max_events_per_collision": (EVENTS_PER_COLLISION_BUDGET, is_integer(2)),
+        "dump": (False, is_boolean),                     # tracer dumps in LAMMPS text format
+    }
+
+    @classmethod
+    def validate_scene(cls, scene):
+        o = scene.options
+        for p in scene.points():
+            top = MAX_SOLID_FRACTION[p.dimension]
+            if not 0 < p.solid_fraction <= top:
+                raise SceneError(f"system.solid_fraction must be in (0, {top:g}] for the edmd engine in d = "
+                                 f"{p.dimension} (it sets the box); got {p.solid_fraction!r}")
+        if scene.run["t_star_max"] is None:
+            raise SceneError("the edmd engine needs run.t_star_max (epsilon < 1): its outputs are placed in t*")
+        validate_tracers("edmd", o)
+
+    @classmethod
+    def amend_plan(cls, scene, p, pp):
+        o = scene.options
+        pp.on("hard_particles", "exact event-driven collisions of hard "
+                                f"{'disks' if p.dimension == 2 else 'spheres'}: no soft-contact bias")
+        if o["collapse_time"] > 0:
+            pp.on("tc_model", f"collisions elastic within t_c = {o['collapse_time']:g} mean free times of a "
+                              "partner's last collision (Luding-McNamara), counted in tc_elastic")
+        else:
+            pp.off("tc_model", "edmd.collapse_time = 0: an inelastic collapse ends the run with an error")
+        if p.alpha_g < 1:
+            pp.on("exact_rescaling", "all velocities rescaled by one factor when T_g falls by 4: an exact change "
+                                     "of time variable for hard particles")
+        if p.dimension == 2:
+            plan_correlated_collisions(pp, p, o["gas_particles"])
+        if "velocity_histogram" in pp:
+            pp.on("velocity_histogram", "observable 'velocity_distribution' needs it: tracer speeds at the last "
+                                        f"output, {o['histogram_bins']} bins to c = {o['histogram_max']:g}")
+        share = cls.momentum_share(p, o)
+        pp.on("finite_gas_momentum", f"total momentum 0 in a finite gas: each tracer carries {100 * share:.2g} % of "
+                                     "the mass, which lowers its kinetic temperature by that fraction in equilibrium "
+                                     "(momentum_share in the results)")
+        if o["dump"]:
+            pp.on("tracer_dumps", "edmd.dump = true: tracer_dump.lammpstrj per replica (id type xu yu zu vx vy vz)")
+        else:
+            pp.off("tracer_dumps", "edmd.dump = false: observables computed in memory")
+
+    @staticmethod
+    def momentum_share(p, o):
+        """M/(N m_g + K M): with the total momentum 0, a tracer's ⟨Mv²⟩/d is T(1 − share) in equilibrium."""
+        mass = 1 / p.mass_ratio
+        return mass / (o["gas_particles"] - o["tracers"] + o["tracers"] * mass)
+
+    # --- one point ---------------------------------------------------------------------
+
+    def setup(self, p):
+        """The replicas' set-up at point p: the scene's t* grid mapped onto the collision clock."""
+        o, run = self.scene.options, self.scene.run
+        eps = theory.require_fp_domain(p)
+        n = number_density(p.solid_fraction, p.dimension)
+        rate = p.a * (1 - eps) * float(theory.friction_coefficient(p, n, 1.0))       # dt*/dC
+        nu = float(theory.fokker_planck.gas_collision_frequency(p, n, 1.0))
+        grid = self.scene.output_grid(p)["t_star"]
+        clocks = np.concatenate([[0.0], np.asarray(grid) / rate])
+        production = clocks[-1]
+        per_particle = nu * (o["hcs_collisions"] / nu + production)
+        return EDMDSetup(
+            dimension=p.dimension, gas_particles=o["gas_particles"], solid_fraction=p.solid_fraction,
+            tracers=o["tracers"], tracer_mass=1 / p.mass_ratio, tracer_diameter=p.size_ratio, alpha=p.alpha,
+            alpha_g=p.alpha_g, collision_frequency=nu, hcs_clock=o["hcs_collisions"] / nu,
+            production_clock=production, out_clock=tuple(clocks.tolist()),
+            initial_ratio=run["initial_temperature_ratio"], collapse_time=o["collapse_time"],
+            cell_particles=o["cell_particles"],
+            max_events=int(o["max_events_per_collision"] * max(per_particle, 1.0) * o["gas_particles"]))
+
+    def _folder(self, index):
+        return self.out_dir / f"edmd_point_{index:02d}"
+
+    def _fingerprint(self, setup):
+        return hashlib.sha256(json.dumps(setup.as_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+    def run_point(self, index, p, pp):
+        o, run = self.scene.options, self.scene.run
+        setup = self.setup(p)
+        folder = self._folder(index)
+        folder.mkdir(parents=True, exist_ok=True)
+        seeds = [replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
+        paths = [folder / f"replica_{r:04d}.npz" for r in range(o["replicas"])]
+        fingerprint = self._fingerprint(setup)
+        if not self.resume:
+            for path in paths:
+                path.unlink(missing_ok=True)
+        todo = [(setup, s, str(path), fingerprint) for s, path in zip(seeds, paths) if not path.exists()]
+        bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica",
+                       initial=o["replicas"] - len(todo))
+        run_units(_run_and_save, todo, o["workers"], bar)
+        bar.close()
+        if not is_root():
+            return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
+        records = [_load(path, fingerprint) for path in paths]
+        if o["dump"]:
+            for r, rec in enumerate(records):
+                write_tracer_dump(folder / f"replica_{r:04d}_tracers.lammpstrj", rec, setup)
+        return self._results(p, pp, setup, records)
+
+    def _results(self, p, pp, setup, records):
+        n = number_density(p.solid_fraction, p.dimension)
+        clock = np.asarray(setup.out_clock)
+        eps_nominal = theory.epsilon(p)
+        zeta = float(np.mean([_cooling_rate(rec) for rec in records]))
+        eps_measured = zeta / (2 * p.a * float(theory.friction_coefficient(p, n, 1.0)))
+        pm = theory.at_epsilon(p, eps_measured)
+        trajs = [Trajectory(path="", steps=np.arange(clock.size), times=clock, ids=rec["ids"],
+                            types=np.full(rec["ids"].size, 2), positions=rec["positions"],
+                            velocities=rec["velocities"]) for rec in records]
+        tg = np.mean([rec["gas_temperature"] for rec in records], axis=0)
+        series, scalars, keep, trajectories = tracer_observables(p, pp, trajs, clock, tg, eps_measured, n,
+                                                                 setup.tracer_mass, self.scene.options)
+        box = box_length(setup.gas_particles, setup.solid_fraction, setup.dimension)
+        box_ratio = box / shear_instability_length(p, n) if p.dimension == 2 else 0.0    # (a 2D estimate)
+        hcs_ok, reason, flow_max, density_max = hcs_verdict(records, box_ratio)
+        scalars.update(backflow_scalars(p, setup.gas_particles) if p.dimension == 2 else {})
+        scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, hcs_ok=hcs_ok,
+                       hcs_reason=reason, box_over_shear_length=box_ratio, flow_ratio_max=flow_max,
+                       density_ratio_max=density_max,
+                       max_overlap=max(rec["max_overlap"] for rec in records),
+                       momentum_share=self.momentum_share(p, self.scene.options))
+        totals = {k: int(sum(rec["counters"][k] for rec in records)) for k in records[0]["counters"]}
+        wall = float(sum(rec["wall_s"] for rec in records))
+        counters = {"replicas": len(records), "tracers_per_gas": setup.tracers, "trajectories": trajectories,
+                    **totals, "cells_per_side": records[0]["cells_per_side"], "wall_s": wall,
+                    "collisions_per_s": totals["collisions"] / wall if wall > 0 else None}
+        summary = theory.summarize(pm)
+        summary["epsilon_nominal"] = eps_nominal
+        gas = {"clock": records[0]["history_clock"].tolist(),
+               "log_temperature": np.mean([rec["history_log_temperature"] for rec in records], axis=0).tolist()}
+        return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,
+                           counters=counters, extra={"gas_history": gas, "setup": setup.as_dict()})
+
+
+def _cooling_rate(record):
+    """ζ at T_g = 1 from ln T_g against the collision clock (d ln T_g/dC = −ζ(T_g=1)), over the
+    production after its first tenth (the tracers' start)."""
+    c, lnt = record["history_clock"], record["history_log_temperature"]
+    late = c >= 0.1 * c[-1]
+    return -float(np.polyfit(c[late], lnt[late], 1)[0])
+
+
+_ARRAYS = ("ids", "positions", "velocities", "gas_temperature", "history_clock", "history_log_temperature")
+
+
+def _run_and_save(setup, seed, path, fingerprint):
+    """One replica, saved atomically (a killed run keeps every finished replica)."""
+    rec = run_replica(setup, seed)
+    scalars = {k: v for k, v in rec.items() if k not in _ARRAYS}
+    tmp = path + ".tmp.npz"
+    np.savez(tmp, fingerprint=fingerprint, record=json.dumps(scalars), **{k: rec[k] for k in _ARRAYS})
+    os.replace(tmp, path)
+    return path
+
+
+def _load(path, fingerprint):
+    with np.load(path) as data:
+        if str(data["fingerprint"]) != fingerprint:
+            raise GranbrownError(f"{path} belongs to another scene or settings; remove it or run without --resume "
+                                 "into another --out")
+        rec = json.loads(str(data["record"]))
+        rec.update({k: data[k] for k in _ARRAYS})
+    return rec
+

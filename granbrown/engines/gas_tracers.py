@@ -1,0 +1,123 @@
+"""What the two engines that simulate a whole gas (md, edmd) share: their common [table] keys,
+the plan entry for correlated collisions, the tracer observables on the t* clock of the
+measured cooling rate, and the HCS verdict."""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from analysis import observables as obs
+from analysis.dumps import per_atom_samples
+from analysis.ensemble import tracer_series
+from .. import theory
+from ..errors import SceneError
+from ..theory.hydrodynamics import backflow_estimate
+from ..validation import is_integer, is_positive
+
+@dataclass(frozen=True)
+class GasTracerSetup:
+    """What every replica of a gas with tracers is: the gas, the tracers and the restitutions."""
+    gas_particles: int
+    solid_fraction: float
+    tracers: int
+    tracer_mass: float
+    tracer_diameter: float
+    alpha: float
+    alpha_g: float
+
+
+#: [md] and [edmd] keys of the same meaning
+GAS_OPTIONS = {
+    "gas_particles": (3025, is_integer(16)),
+    "tracers": (1, is_integer(1)),
+    "replicas": (2, is_integer(1)),
+    "hcs_collisions": (20.0, is_positive),
+    "workers": (0, is_integer(0)),    # replicas run at once; 0 = one per core
+    "histogram_bins": (12, is_integer(2)),
+    "histogram_max": (3.0, is_positive),
+}
+GAS_IGNORED_RUN_KEYS = {
+    "trajectories": "it runs {engine}.replicas gases with {engine}.tracers tracers each; set those",
+    "initial_distribution": "its tracers start Maxwellian",
+}
+#: predicted T∞/T_g shift beyond which the plan warns that the gas is too dense for the comparison
+BACKFLOW_WARN = 0.01
+#: homogeneity limit of observables.homogeneity (1 = homogeneous, statistical noise ~ 0.2)
+HCS_LIMIT = 3.0
+
+
+#: seeds: replica r of point i in a scene with run.seed = s
+SEED_PER_SCENE, SEED_PER_POINT = 100003, 1000
+
+
+def replica_seed(scene_seed, point, replica):
+    return scene_seed * SEED_PER_SCENE + SEED_PER_POINT * point + replica + 1
+
+
+def ignored_run_keys(engine):
+    return {k: why.format(engine=engine) for k, why in GAS_IGNORED_RUN_KEYS.items()}
+
+
+def validate_tracers(engine, options):
+    if options["tracers"] * 10 > options["gas_particles"]:
+        raise SceneError(f"{engine}.tracers = {options['tracers']} is too many for {options['gas_particles']} gas "
+                         "particles (keep tracers <= gas_particles/10; their dissipation heats the comparison)")
+
+
+def plan_correlated_collisions(pp, p, gas_particles):
+    """The backflow estimate as a plan entry, with a warning above BACKFLOW_WARN."""
+    ratio, shift = backflow_estimate(p, p.solid_fraction, gas_particles)
+    note = (f"correlated collisions (backflow), not in the theory: estimated xi_E/xi_h = {ratio:.3g}, "
+            f"T_inf/T_g shifted by {100 * shift:+.2g} % (Hynes-Kapral-Weinberg estimate)")
+    if shift > BACKFLOW_WARN:
+        note += f"; WARNING: above {100 * BACKFLOW_WARN:g} %: lower system.solid_fraction to compare with theory"
+    pp.on("correlated_collisions", note)
+
+
+def backflow_scalars(p, gas_particles):
+    ratio, shift = backflow_estimate(p, p.solid_fraction, gas_particles)
+    return {"backflow_ratio_estimate": ratio, "backflow_temperature_shift_estimate": shift,
+            "dilute_ok": shift <= BACKFLOW_WARN}
+
+
+def tracer_observables(p, pp, trajs, clock, gas_temperature, eps_measured, density, tracer_mass, options):
+    """Series and scalars of the tracers of every replica, on t* = a(1−ε)γ_e(T_g=1)·clock.
+
+    trajs: analysis.dumps.Trajectory per replica (frame 0 is the start of production);
+    clock: ∫(T_g)^½ dt at the frames; gas_temperature: T_g at the frames (the units of the
+    velocities). ε is the one the run measured; κ and v₀ are taken at T_g = 1."""
+    d = p.dimension
+    ge = float(theory.friction_coefficient(p, density, 1.0))
+    rate = p.a * (1 - eps_measured) * ge
+    t_star = rate * np.asarray(clock)
+    v0 = math.sqrt(p.a / (1 - eps_measured) * 2 * p.mass_ratio)
+    kappa = rate / v0
+    # batches: single tracer trajectories (tracers of one gas are independent to O(K/N))
+    v2, r2 = per_atom_samples(trajs, d)
+    sums, counts = {"v2": v2, "v4": v2**2, "r2": r2}, np.ones(v2.shape[0])
+    keep = t_star > 0
+    series, scalars = tracer_series({k: s[:, keep] for k, s in sums.items()}, counts, d=d, mass=tracer_mass,
+                                    gas_temperature=np.asarray(gas_temperature)[keep], x=t_star[keep],
+                                    msd_factor=kappa**2, temperature="tracer_temperature" in pp,
+                                    fourth_moment="fourth_moment" in pp, positions="positions" in pp,
+                                    diffusion="diffusion_fit" in pp)
+    series = {"t_star": t_star[keep].tolist(), **series}
+    if "velocity_histogram" in pp:      # independent tracers at the last frame, thermal-speed units
+        speeds = np.concatenate([np.linalg.norm(t.velocities[-1][:, :d], axis=1) for t in trajs])
+        edges, ratio, err = obs.speed_distribution(speeds, d, options["histogram_bins"], options["histogram_max"])
+        series.update(velocity_distribution=ratio.tolist(), velocity_distribution_stderr=err.tolist(),
+                      velocity_distribution_bin_edges=edges.tolist())
+    return series, scalars, keep, int(len(counts))
+
+
+def hcs_verdict(records, box_over_shear_length):
+    """(hcs_ok, reason or None, worst flow ratio, worst density ratio) over every replica's checks
+    after the HCS stage and at the end of production, and the box against the shear length."""
+    checks = [(rec["gas_check"], "after the HCS stage") for rec in records] + \
+             [(rec["production_check"], "at the end of production") for rec in records]
+    worst, when = max(checks, key=lambda c: max(c[0]["flow_ratio"], c[0]["density_ratio"]))
+    ok = max(worst["flow_ratio"], worst["density_ratio"]) < HCS_LIMIT and box_over_shear_length < 1
+    reason = None if ok else (
+        f"flow ratio {worst['flow_ratio']:.2f}, density ratio {worst['density_ratio']:.2f} "
+        f"{when} (homogeneous: about 1, limit {HCS_LIMIT}); box/L_shear = {box_over_shear_length:.2f}")
+    return ok, reason, worst["flow_ratio"], worst["density_ratio"]

@@ -1,0 +1,28 @@
+"""Independent units of work (replicas) run one after another or in worker processes."""
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+from ..parallel import world_size
+
+
+def run_units(function, arguments, workers, bar):
+    """[function(*a) for a in arguments], in `workers` processes at once (0: one per core; 1, or
+    under mpiexec: in this process). Each unit depends only on its arguments, so the results
+    are the same either way; they come back in the order of `arguments`."""
+    if world_size() > 1:
+        workers = 1
+    workers = min(workers or os.cpu_count() or 1, len(arguments))
+    if workers <= 1:
+        results = []
+        for args in arguments:
+            results.append(function(*args))
+            bar.update(1)
+        return results
+    ctx = multiprocessing.get_context("spawn")      # no fork after MPI or numba threads started here
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futures = [pool.submit(function, *args) for args in arguments]
+        for future in as_completed(futures):
+            future.result()
+            bar.update(1)
+        return [f.result() for f in futures]
