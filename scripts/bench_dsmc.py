@@ -37,11 +37,11 @@ def measure(p, t_star_max, trajectories, samples=40, **kw):
     eps = theory.epsilon(p)
     tau = np.geomspace(t_star_max * 1e-3, t_star_max, samples) / (p.a * (1 - eps))
     su = batches.setup(p, tau, **kw)
-    batches = min(64, trajectories)
-    bounds = batches.batch_bounds(trajectories, batches)
+    n_batches = min(64, trajectories)
+    bounds = batches.batch_bounds(trajectories, n_batches)
     batches.run_chunk(su, 99, batches.batch_bounds(2, 2), 0, 2)        # make sure it is compiled
     start = time.perf_counter()
-    _, counters, _ = batches.run_chunk(su, 1, bounds, 0, batches)
+    _, counters, _ = batches.run_chunk(su, 1, bounds, 0, n_batches)
     wall = time.perf_counter() - start
     coll, cand, steps = (int(x) for x in counters.sum(axis=0))
     return wall, coll, cand, steps

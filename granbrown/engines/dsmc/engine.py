@@ -1,9 +1,6 @@
 """The `dsmc` engine: plan → kernel chunks (checkpointed) → shared observables."""
 from __future__ import annotations
 
-import hashlib
-import json
-import os
 import signal
 import time
 from contextlib import contextmanager
@@ -19,6 +16,7 @@ from ...errors import GranbrownError, SceneError
 from ...progress import progress
 from ...validation import is_in, is_integer, is_one_of, is_positive
 from ..base import Engine, PointResult
+from ..checkpoints import fingerprint, save_npz
 from . import batches
 
 class DSMCEngine(Engine):
@@ -87,8 +85,7 @@ class DSMCEngine(Engine):
     # --- running ---------------------------------------------------------------------
 
     def _fingerprint(self, index):
-        blob = json.dumps({"scene": self.scene.to_dict(), "point": index}, sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+        return fingerprint({"scene": self.scene.to_dict(), "point": index})
 
     def _checkpoint_path(self, index):
         return Path(self.out_dir) / f"dsmc_point_{index:02d}.npz"
@@ -104,10 +101,7 @@ class DSMCEngine(Engine):
         return data
 
     def _save_checkpoint(self, index, state):
-        path = self._checkpoint_path(index)
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez(tmp, fingerprint=self._fingerprint(index), **state)
-        os.replace(tmp, path)
+        save_npz(self._checkpoint_path(index), fingerprint=self._fingerprint(index), **state)
 
     def run_point(self, index, p, pp):
         su = self._setup(self.scene, p, pp)

@@ -2,9 +2,7 @@
 (the paper's own MD method); tracer samples → the shared observables."""
 from __future__ import annotations
 
-import hashlib
 import json
-import os
 
 import numpy as np
 
@@ -16,13 +14,14 @@ from ...progress import progress
 from ...theory.hydrodynamics import box_length, number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
 from ..base import Engine, PointResult
+from ..checkpoints import fingerprint, save_npz
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, hcs_verdict, ignored_run_keys, plan_correlated_collisions,
                            replica_seed, tracer_observables, validate_tracers)
 from ..workers import run_units
 from .dump import write_tracer_dump
 from .replica import EDMDSetup, run_replica
 
-#: a replica's event budget per particle and unit of the collision clock at T_g = 1 (×100 the mean rate)
+#: a replica's event budget per expected collision of each disk (a run needs about 3-15)
 EVENTS_PER_COLLISION_BUDGET = 100
 #: most solid fraction a random insertion reaches reliably (d = 2; 3D: 0.3)
 MAX_SOLID_FRACTION = {2: 0.5, 3: 0.3}
@@ -97,7 +96,7 @@ class EDMDEngine(Engine):
         grid = self.scene.output_grid(p)["t_star"]
         clocks = np.concatenate([[0.0], np.asarray(grid) / rate])
         production = clocks[-1]
-        per_particle = nu * (o["hcs_collisions"] / nu + production)
+        per_particle = o["hcs_collisions"] + nu * production        # expected collisions of each disk
         return EDMDSetup(
             dimension=p.dimension, gas_particles=o["gas_particles"], solid_fraction=p.solid_fraction,
             tracers=o["tracers"], tracer_mass=1 / p.mass_ratio, tracer_diameter=p.size_ratio, alpha=p.alpha,
@@ -110,9 +109,6 @@ class EDMDEngine(Engine):
     def _folder(self, index):
         return self.out_dir / f"edmd_point_{index:02d}"
 
-    def _fingerprint(self, setup):
-        return hashlib.sha256(json.dumps(setup.as_dict(), sort_keys=True).encode()).hexdigest()[:16]
-
     def run_point(self, index, p, pp):
         o, run = self.scene.options, self.scene.run
         setup = self.setup(p)
@@ -120,18 +116,18 @@ class EDMDEngine(Engine):
         folder.mkdir(parents=True, exist_ok=True)
         seeds = [replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
         paths = [folder / f"replica_{r:04d}.npz" for r in range(o["replicas"])]
-        fingerprint = self._fingerprint(setup)
+        settings = fingerprint(setup.as_dict())
         if not self.resume:
             for path in paths:
                 path.unlink(missing_ok=True)
-        todo = [(setup, s, str(path), fingerprint) for s, path in zip(seeds, paths) if not path.exists()]
+        todo = [(setup, s, str(path), settings) for s, path in zip(seeds, paths) if not path.exists()]
         bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica",
                        initial=o["replicas"] - len(todo))
         run_units(_run_and_save, todo, o["workers"], bar)
         bar.close()
         if not is_root():
             return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
-        records = [_load(path, fingerprint) for path in paths]
+        records = [_load(path, settings) for path in paths]
         if o["dump"]:
             for r, rec in enumerate(records):
                 write_tracer_dump(folder / f"replica_{r:04d}_tracers.lammpstrj", rec, setup)
@@ -183,19 +179,16 @@ def _cooling_rate(record):
 _ARRAYS = ("ids", "positions", "velocities", "gas_temperature", "history_clock", "history_log_temperature")
 
 
-def _run_and_save(setup, seed, path, fingerprint):
+def _run_and_save(setup, seed, path, settings):
     """One replica, saved atomically (a killed run keeps every finished replica)."""
     rec = run_replica(setup, seed)
     scalars = {k: v for k, v in rec.items() if k not in _ARRAYS}
-    tmp = path + ".tmp.npz"
-    np.savez(tmp, fingerprint=fingerprint, record=json.dumps(scalars), **{k: rec[k] for k in _ARRAYS})
-    os.replace(tmp, path)
-    return path
+    return save_npz(path, fingerprint=settings, record=json.dumps(scalars), **{k: rec[k] for k in _ARRAYS})
 
 
-def _load(path, fingerprint):
+def _load(path, settings):
     with np.load(path) as data:
-        if str(data["fingerprint"]) != fingerprint:
+        if str(data["fingerprint"]) != settings:
             raise GranbrownError(f"{path} belongs to another scene or settings; remove it or run without --resume "
                                  "into another --out")
         rec = json.loads(str(data["record"]))

@@ -122,7 +122,7 @@ class MDEngine(Engine):
         return self._results(p, pp, setup, n, records, trajs, thermos)
 
     def _results(self, p, pp, setup, n, records, trajs, thermos):
-        d, dt = 2, setup.contact.dt
+        dt = setup.contact.dt
         steps = trajs[0].steps
         if any(t.steps.shape != steps.shape or np.any(t.steps != steps) for t in trajs):
             raise MDError("replicas dumped different frames; rerun without --resume")
