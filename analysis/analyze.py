@@ -4,8 +4,14 @@ MDAnalysis-style: configure, `run()`, then `results`.
 
     ens = TracerEnsemble(["rep0.dump", "rep1.dump"], dt=0.001, atom_type=2, mass=50.0).run()
     ens.results["series"]["msd"], ens.results["series"]["msd_stderr"]
+
+Each entry of `dumps` is one run (replica): a dump, or the list of dumps of a run continued
+from restarts. Without velocities in the dumps the MSD is still computed, and
+`results["unavailable"]` says why the temperatures are not.
 """
 from __future__ import annotations
+
+import os
 
 import numpy as np
 
@@ -17,32 +23,43 @@ class TracerEnsemble:
     """Every atom of the chosen type in every dump is one independent trajectory (a batch)."""
 
     def __init__(self, dumps, dt, atom_type=None, mass=None, dimension=None, thermo=None,
-                 gas_temperature_column=None, time_origins_after=None):
+                 gas_temperature_column=None, time_origins_after=None, unwrap=None, reader="numpy"):
         if not dumps:
             raise DumpError("no dump files given")
-        self.dumps, self.dt, self.atom_type = [str(d) for d in dumps], dt, atom_type
+        self.runs = [[str(d)] if isinstance(d, (str, os.PathLike)) else [str(p) for p in d] for d in dumps]
+        self.dumps = [" + ".join(run) for run in self.runs]
+        self.dt, self.atom_type, self.unwrap, self.reader = dt, atom_type, unwrap, reader
         self.mass, self.dimension, self.thermo = mass, dimension, thermo
         self.gas_temperature_column = gas_temperature_column
         self.time_origins_after = time_origins_after
         self.results = {}
 
     def run(self):
-        trajs = [read_dump(path, self.dt, self.atom_type) for path in self.dumps]
+        trajs = [read_dump(run, self.dt, self.atom_type, reader=self.reader, unwrap=self.unwrap) for run in self.runs]
         steps = trajs[0].steps
         for t in trajs[1:]:
             if t.steps.shape != steps.shape or np.any(t.steps != steps):
-                raise DumpError(f"{t.path}: its frames (steps) differ from those of {trajs[0].path}")
+                hint = ("; if the files are one run continued from a restart, give them as one run (--continued)"
+                        if t.steps[0] > steps[-1] or steps[0] > t.steps[-1] else "")
+                raise DumpError(f"{t.path}: its frames (steps) differ from those of {trajs[0].path}{hint}")
         d = self.dimension or infer_dimension(trajs[0])
         if d not in (2, 3):
             raise DumpError(f"dimension must be 2 or 3; got {d}")
         mass = 1.0 if self.mass is None else float(self.mass)
         v2, r2 = per_atom_samples(trajs, d)
-        counts = np.ones(v2.shape[0])
+        counts = np.ones(r2.shape[0])
         series = {"step": steps.tolist(), "time": (steps * self.dt).tolist()}
-        for name, sums, est in (("msd", {"r2": r2}, lambda m: m["r2"]),
-                                ("temperature", {"v2": v2}, lambda m: obs.temperature(m["v2"], mass, d)),
-                                ("fourth_moment", {"v2": v2, "v4": v2**2},
-                                 lambda m: obs.reduced_fourth_moment(m["v2"], m["v4"], d))):
+        estimators = [("msd", {"r2": r2}, lambda m: m["r2"])]
+        unavailable = {}
+        if v2 is None:
+            missing = next(t.path for t in trajs if t.velocities is None)
+            for name in ("temperature", "fourth_moment") + (("temperature_ratio",) if self.thermo else ()):
+                unavailable[name] = f"{missing} has no vx vy vz columns"
+        else:
+            estimators += [("temperature", {"v2": v2}, lambda m: obs.temperature(m["v2"], mass, d)),
+                           ("fourth_moment", {"v2": v2, "v4": v2**2},
+                            lambda m: obs.reduced_fourth_moment(m["v2"], m["v4"], d))]
+        for name, sums, est in estimators:
             value, err = obs.jackknife(sums, counts, est)
             series[name], series[name + "_stderr"] = value.tolist(), err.tolist()
         th = tg = column = None
@@ -53,15 +70,16 @@ class TracerEnsemble:
                 raise DumpError(f"{self.thermo}: no gas temperature column {column!r} (have {', '.join(th)})")
             step_key = next(iter(th))
             tg = np.interp(steps, th[step_key], th[column])
-            value, err = obs.jackknife({"v2": v2}, counts, lambda m: obs.temperature(m["v2"], mass, d) / tg)
             series["gas_temperature"] = tg.tolist()
+        if self.thermo and v2 is not None:
+            value, err = obs.jackknife({"v2": v2}, counts, lambda m: obs.temperature(m["v2"], mass, d) / tg)
             series["temperature_ratio"], series["temperature_ratio_stderr"] = value.tolist(), err.tolist()
         if self.time_origins_after is not None:
             history = None if th is None else (th[next(iter(th))] * self.dt, th[column])
             series.update(self._time_origin_msd(trajs, steps, d, history))
         self.results = {"dumps": self.dumps, "dimension": d, "mass": mass, "mass_given": self.mass is not None,
-                        "trajectories": int(v2.shape[0]), "frames": int(steps.shape[0]), "dt": self.dt,
-                        "series": series}
+                        "trajectories": int(r2.shape[0]), "frames": int(steps.shape[0]), "dt": self.dt,
+                        "unavailable": unavailable, "series": series}
         return self
 
     def _time_origin_msd(self, trajs, steps, d, history):

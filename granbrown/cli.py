@@ -92,13 +92,16 @@ def _cmd_report(args):
 
 
 def _cmd_analyze(args):
-    ens = TracerEnsemble(args.dumps, args.dt, args.tracer_type, args.mass, args.dimension, args.thermo,
-                         time_origins_after=args.time_origins).run()
+    runs = [args.dumps] if args.continued else args.dumps
+    ens = TracerEnsemble(runs, args.dt, args.tracer_type, args.mass, args.dimension, args.thermo,
+                         time_origins_after=args.time_origins, unwrap=args.unwrap, reader=args.reader).run()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(json_safe(ens.results), indent=1))
     written = [out / "results.json", *trajectory_figures(ens.results, out)]
-    if not ens.results["mass_given"]:
+    for name, why in ens.results["unavailable"].items():
+        print(f"note: no {name.replace('_', ' ')}: {why}")
+    if not ens.results["mass_given"] and "temperature" in ens.results["series"]:
         print("note: --mass not given; temperatures assume mass 1 (dump masses are not the real ones)")
     print(f"{ens.results['trajectories']} trajectories, {ens.results['frames']} frames, d = "
           f"{ens.results['dimension']}; wrote " + ", ".join(map(str, written)))
@@ -134,7 +137,8 @@ def build_parser():
                           "--set md.replicas=4; repeatable")
     run.set_defaults(func=_cmd_run)
     an = sub.add_parser("analyze", help="MSD and temperature of tracers from any LAMMPS dump(s)")
-    an.add_argument("dumps", nargs="+", help="dumps with id type xu yu zu vx vy vz (one per replica)")
+    an.add_argument("dumps", nargs="+", help="text dumps, plain or .gz/.bz2/.xz, one per replica (or one run's "
+                                             "pieces with --continued); positions as xu, xsu, x or xs with ix iy iz")
     an.add_argument("--dt", type=float, required=True, help="the run's time step")
     an.add_argument("--tracer-type", help="atom type of the tracers (default: all atoms)")
     an.add_argument("--thermo", help="fix ave/time file with the gas temperature, for T/T_g")
@@ -143,6 +147,12 @@ def build_parser():
     an.add_argument("--time-origins", type=float, metavar="T0",
                     help="also average the MSD over time origins after time T0, where the tracer is stationary "
                          "(frames equally spaced in collision-count time)")
+    an.add_argument("--continued", action="store_true",
+                    help="the dumps are one run continued from restarts: frames merged by time step")
+    an.add_argument("--unwrap", choices=["nearest"],
+                    help="unwrap wrapped positions without image flags by the nearest image between frames")
+    an.add_argument("--reader", choices=["numpy", "mdanalysis"], default="numpy",
+                    help="numpy (default: float64, parallel) or MDAnalysis's LAMMPS dump reader")
     an.add_argument("--out", required=True)
     an.set_defaults(func=_cmd_analyze)
     rep = sub.add_parser("report", help="figures and a Markdown report from a results folder")

@@ -8,6 +8,7 @@ import pytest
 
 from analysis import observables as obs
 from analysis.analyze import TracerEnsemble
+from analysis import dumps
 from analysis.dumps import DumpError, read_dump
 from conftest import Z, requires_lammps, write_dump
 from granbrown.cli import main
@@ -137,7 +138,7 @@ def test_fast_reader_agrees_with_mdanalysis(tmp_path):
     vel = rng.normal(size=(4, 6, 3))
     types = np.array([1, 2, 2, 1, 2, 1])
     dump = write_dump(tmp_path / "mix.dump", steps, pos, vel, types=types)
-    fast, slow = read_dump(dump, 0.1, 2), read_dump(dump, 0.1, 2, fast=False)
+    fast, slow = read_dump(dump, 0.1, 2), read_dump(dump, 0.1, 2, reader="mdanalysis")
     assert np.array_equal(fast.steps, slow.steps) and np.array_equal(fast.ids, slow.ids)
     np.testing.assert_allclose(fast.velocities, slow.velocities, rtol=1e-6)
     # MDAnalysis shifts positions by the box origin (z: -0.5) and keeps float32
@@ -205,7 +206,8 @@ def test_time_origins_need_equally_spaced_frames(tmp_path):
         TracerEnsemble([dump], 0.01, time_origins_after=0.0).run()
 
 
-def test_parallel_reader_splits_at_frames_and_agrees(tmp_path):
+def test_parallel_reader_splits_at_frames_and_agrees(tmp_path, monkeypatch):
+    monkeypatch.setattr(dumps, "CHUNK_BYTES", 4000)           # blocks of a few frames each
     rng = np.random.default_rng(14)
     frames, k = 41, 7
     pos, vel = rng.normal(size=(frames, k, 3)), rng.normal(size=(frames, k, 3))
@@ -219,7 +221,7 @@ def test_parallel_reader_splits_at_frames_and_agrees(tmp_path):
     bad_frame = 30
     lines[bad_frame * (9 + k) + 3] = str(k + 1)
     dump.write_text("\n".join(lines) + "\n")
-    with pytest.raises(DumpError, match=f"frame {bad_frame} is corrupted"):
+    with pytest.raises(DumpError, match=fr"frame {bad_frame} \(step {5 * bad_frame}\) has {k + 1} atoms"):
         read_dump(dump, 0.1, workers=2)
     cut = write_dump(tmp_path / "cut.dump", steps, pos, vel, truncate_last=True)
     with pytest.warns(UserWarning, match=f"partly written last frame {frames - 1}"):
