@@ -108,22 +108,30 @@ def read_layout(path) -> Layout:
 
 def frame_chunks(path, size=1 << 25):
     """The decompressed dump in blocks of about `size` bytes, each ending where a frame begins
-    (the last block ends at the end of the file)."""
+    (the last block ends at the end of the file). A compressed stream cut short (a dump still
+    being written) gives the frames before the cut, with a warning."""
     marker = b"\nITEM: TIMESTEP"
-    rest = b""
+    rest, pieces, held = b"", [], 0
     try:
         with open_stream(path) as fh:
-            while block := fh.read(size):
-                data = rest + block
+            # small reads: a stream that ends early loses at most the last one
+            while piece := fh.read(min(size, 1 << 16)):
+                pieces.append(piece)
+                held += len(piece)
+                if held < size:
+                    continue
+                data = rest + b"".join(pieces)
+                pieces, held = [], 0
                 cut = data.rfind(marker)
                 if cut < 0:
                     rest = data
                     continue
                 yield data[:cut + 1]
                 rest = data[cut + 1:]
-    except EOFError:                  # a compressed dump still being written, or cut short
+    except EOFError:
         warnings.warn(f"{path}: the compressed stream ends early; the frames before the cut are kept")
     except STREAM_ERRORS as err:
         raise DumpError(f"{path}: the compressed stream is damaged ({err})") from None
+    rest += b"".join(pieces)
     if rest:
         yield rest

@@ -321,3 +321,17 @@ def test_nearest_image_unwrapping_warns_on_long_steps(tmp_path):
     with pytest.warns(UserWarning, match="moves 0.40 L between two frames"):
         traj = read_dump(path, 0.1, unwrap="nearest")
     np.testing.assert_allclose(traj.positions[:, 0, 0], pos[:, 0, 0], atol=1e-12)
+
+
+@pytest.mark.filterwarnings("ignore:.*partly written last frame")
+def test_a_compressed_dump_cut_short_keeps_its_whole_frames(tmp_path):
+    import gzip
+    steps, pos, vel = _frames(k=50, frames=40)
+    plain = write_dump(tmp_path / "p.dump", steps, pos, vel)
+    data = gzip.compress(plain.read_bytes())
+    cut = tmp_path / "cut.dump.gz"
+    cut.write_bytes(data[:len(data) * 3 // 4])          # a dump/gz still being written
+    with pytest.warns(UserWarning, match="compressed stream ends early"):
+        traj = read_dump(cut, 0.1)
+    assert 0 < traj.n_frames < 40
+    assert np.array_equal(traj.positions, read_dump(plain, 0.1).positions[:traj.n_frames])
