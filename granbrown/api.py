@@ -13,7 +13,7 @@ from pathlib import Path
 
 from . import results as rs
 from .engines import engine_class
-from .parallel import barrier, is_root
+from .parallel import TIMINGS, abort_others, finish, is_root, world
 from .plan import resolve
 from .report import write_report
 from .scene import Scene, apply_overrides, from_dict, load
@@ -46,18 +46,25 @@ def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress
     out = Path(out or Path("runs") / scene.name)
     out.mkdir(parents=True, exist_ok=True)
     engine = engine_class(scene.engine)(scene, plan, out, progress=progress, resume=resume)
-    start = time.perf_counter()
-    point_results = engine.run()
-    wall = time.perf_counter() - start
-    if not is_root():            # MPI: only rank 0 writes results; the others wait for it
-        barrier()
-        return None
-    data = rs.assemble(scene, plan, scene.engine, wall, point_results)
-    paths = rs.write(data, out)
-    if report:
-        path, figures = write_report(out)
-        paths += [path, *figures]
-    barrier()
+    world().timings.update(dict.fromkeys(TIMINGS, 0.0))
+    try:
+        start = time.perf_counter()
+        point_results = engine.run()
+        wall = time.perf_counter() - start
+        if not is_root():            # MPI: only rank 0 writes results; the others wait for its word
+            finish()
+            return None
+        data = rs.assemble(scene, plan, scene.engine, wall, point_results)
+        w = world()
+        data["mpi"] = {"ranks": w.size, **w.timings}       # rank 0's imbalance, communication, merge times
+        paths = rs.write(data, out)
+        if report:
+            path, figures = write_report(out)
+            paths += [path, *figures]
+    except BaseException as err:
+        abort_others(err)
+        raise
+    finish()
     return rs.Results(data, paths)
 
 

@@ -11,7 +11,7 @@ from . import theory
 from .api import load_scene, run_scene
 from .errors import USER_ERRORS, GranbrownError, ParameterError
 from .parameters import Parameters
-from .parallel import is_root
+from .parallel import RankFailed, is_root
 from .plan import resolve
 from .report import comparison_rows, write_report
 from .report.figures import trajectory_figures
@@ -167,8 +167,11 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
+    except RankFailed:           # rank 0 says what failed
+        return 2
     except USER_ERRORS as err:
-        print(f"granbrown: error: {err}", file=sys.stderr)
+        if is_root():
+            print(f"granbrown: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("granbrown: interrupted; finished batches are saved (rerun with --resume)", file=sys.stderr)

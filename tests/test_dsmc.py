@@ -253,8 +253,8 @@ def test_interrupted_run_resumes_to_the_same_numbers(tmp_path, monkeypatch):
     monkeypatch.setattr(batches, "run_chunk", flaky)
     with pytest.raises(KeyboardInterrupt):
         run_dsmc(tmp_path / "cut", system, run, ("temperature_ratio", "msd"), opts)
-    saved = np.load(tmp_path / "cut" / "dsmc_point_00.npz")
-    assert int(saved["done"]) == 4
+    saved = sorted((tmp_path / "cut" / "dsmc_point_00").glob("chunk_*.npz"))
+    assert [int(np.load(f)["last"]) for f in saved] == [2, 4]          # two chunks of two batches kept
     monkeypatch.setattr(batches, "run_chunk", real)
     resumed = run_dsmc(tmp_path / "cut", system, run, ("temperature_ratio", "msd"), opts, resume=True)[0]
     assert np.array_equal(resumed.series["msd_reduced"], full.series["msd_reduced"])

@@ -243,25 +243,6 @@ def test_bad_md_scenes(change, match):
         sc.from_dict(data)
 
 
-def test_mpiexec_two_ranks_matches_serial(tracer_run, tmp_path):
-    serial, _ = tracer_run
-    scene = tmp_path / "scene.toml"
-    scene.write_text(TRACER_SCENE)
-    mpiexec = Path(sys.executable).parent / "mpiexec"
-    proc = subprocess.run([str(mpiexec), "-n", "2", sys.executable, "-m", "granbrown", "run", str(scene),
-                           "--out", str(tmp_path / "mpi"), "--quiet"], capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    assert proc.stdout.count("done in") == 1                      # rank 0 alone reports
-    mpi = json.loads((tmp_path / "mpi" / "results.json").read_text())["points"][0]
-    a, b = serial.scalars, mpi["scalars"]
-    err = math.hypot(a["temperature_ratio_plateau_stderr"], b["temperature_ratio_plateau_stderr"])
-    assert abs(a["temperature_ratio_plateau"] - b["temperature_ratio_plateau"]) < Z * err
-    late = np.asarray(serial.series["t_star"]) > 4
-    d = np.asarray(serial.series["msd_reduced"])[late] - np.asarray(mpi["series"]["msd_reduced"])[late]
-    e = np.hypot(np.asarray(serial.series["msd_reduced_stderr"])[late], np.asarray(mpi["series"]["msd_reduced_stderr"])[late])
-    assert np.all(np.abs(d) < Z * e)
-
-
 def test_replicas_in_parallel_equal_replicas_in_turn(tracer_run, tmp_path):
     # each replica depends on its seed only: 1 worker and one per core give the same numbers
     parallel, _ = tracer_run

@@ -4,6 +4,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..parallel import is_root
+
 
 @dataclass
 class PointResult:
@@ -45,6 +47,8 @@ class Engine:
         self.progress, self.resume = progress, resume
 
     def run(self):
+        if not self.statistical and not is_root():      # under MPI, closed forms are rank 0's alone
+            return []
         return [self.run_point(i, p, self.plan.points[i]) for i, p in enumerate(self.scene.points())]
 
     def run_point(self, index, p, point_plan) -> PointResult:

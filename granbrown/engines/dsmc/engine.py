@@ -13,6 +13,7 @@ from analysis import observables as obs
 from analysis.ensemble import tracer_series
 from ... import theory
 from ...errors import GranbrownError, SceneError
+from ...parallel import distribute, threads_per_rank, world
 from ...progress import progress
 from ...validation import is_in, is_integer, is_one_of, is_positive
 from ..base import Engine, PointResult
@@ -83,25 +84,14 @@ class DSMCEngine(Engine):
             positions=wants("positions"))
 
     # --- running ---------------------------------------------------------------------
+    # A unit is a chunk of `checkpoint_batches` batches, saved on its own: the chunks a run
+    # finished are kept however it stopped, and any number of MPI ranks can share the rest.
 
     def _fingerprint(self, index):
         return fingerprint({"scene": self.scene.to_dict(), "point": index})
 
-    def _checkpoint_path(self, index):
-        return Path(self.out_dir) / f"dsmc_point_{index:02d}.npz"
-
-    def _load_checkpoint(self, index):
-        path = self._checkpoint_path(index)
-        if not (self.resume and path.exists()):
-            return None
-        data = dict(np.load(path))
-        if str(data["fingerprint"]) != self._fingerprint(index):
-            raise GranbrownError(f"{path} belongs to another scene or settings; "
-                                 "remove it or run without --resume into another --out")
-        return data
-
-    def _save_checkpoint(self, index, state):
-        save_npz(self._checkpoint_path(index), fingerprint=self._fingerprint(index), **state)
+    def _chunk_path(self, index, chunk):
+        return Path(self.out_dir) / f"dsmc_point_{index:02d}" / f"chunk_{chunk:04d}.npz"
 
     def run_point(self, index, p, pp):
         su = self._setup(self.scene, p, pp)
@@ -110,31 +100,38 @@ class DSMCEngine(Engine):
         n_batches = min(o["batches"], n_traj)
         bounds = batches.batch_bounds(n_traj, n_batches)
         keep_speeds = "velocity_histogram" in pp
-        state = self._load_checkpoint(index) or {
-            "done": np.array(0), "w2": np.zeros((0, su.n_out)), "w4": np.zeros((0, su.n_out)),
-            "r2": np.zeros((0, su.n_out)), "counters": np.zeros((0, 3), dtype=np.int64),
-            "speeds": np.zeros(0), "wall": np.array(0.0)}
-        done = int(state["done"])
-        bar = progress(self.progress, n_traj, f"point {index + 1}/{len(self.plan.points)}", "traj",
-                       initial=int(bounds[done]))
-        with _deferred_interrupt() as interrupted:
-            while done < n_batches:
-                stop = min(n_batches, done + o["checkpoint_batches"])
-                start = time.perf_counter()
-                sums, counters, speeds = batches.run_chunk(su, run["seed"], bounds, done, stop, keep_speeds)
-                elapsed = time.perf_counter() - start
-                state = {k: np.concatenate([state[k], v]) for k, v in
-                         (("w2", sums["w2"]), ("w4", sums["w4"]), ("r2", sums["r2"]),
-                          ("counters", counters), ("speeds", speeds))} | {
-                    "done": np.array(stop), "wall": np.array(float(state["wall"]) + elapsed)}
-                self._save_checkpoint(index, state)
-                bar.update(int(bounds[stop] - bounds[done]))
-                bar.set_postfix(coll_per_s=f"{counters[:, 0].sum() / max(elapsed, 1e-9):.3g}")
-                done = stop
-                if interrupted():
-                    bar.close()
-                    raise KeyboardInterrupt
+        size = o["checkpoint_batches"]
+        settings = self._fingerprint(index)
+        self._chunk_path(index, 0).parent.mkdir(parents=True, exist_ok=True)
+        units = [(c, (su, run["seed"], bounds, start, min(n_batches, start + size), keep_speeds,
+                      str(self._chunk_path(index, c)), settings, self.resume))
+                 for c, start in enumerate(range(0, n_batches, size))]
+        if world().size > 1:          # each rank's numba threads: its share of the node's cores
+            numba.set_num_threads(min(threads_per_rank(), numba.config.NUMBA_NUM_THREADS))
+        bar = progress(self.progress, n_traj, f"point {index + 1}/{len(self.plan.points)}", "traj")
+
+        def in_turn(units):
+            done = {}
+            with _deferred_interrupt() as interrupted:
+                for key, args in units:
+                    done[key] = _run_chunk(key, *args)
+                    _advance(bar, done[key], bounds)
+                    if interrupted():
+                        bar.close()
+                        raise KeyboardInterrupt
+            return done
+
+        def counted(key, *args):
+            chunk = _run_chunk(key, *args)
+            _advance(bar, chunk, bounds)
+            return chunk
+
+        chunks = distribute(counted, units, in_turn, what="chunks of dsmc.checkpoint_batches batches")
         bar.close()
+        if chunks is None:
+            return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
+        state = {k: np.concatenate([chunks[c][k] for c in sorted(chunks)]) for k in _CHUNK_ARRAYS}
+        state["wall"] = sum(float(chunks[c]["wall"]) for c in chunks)
         return self._results(p, pp, su, bounds, state)
 
     # --- observables -----------------------------------------------------------------
@@ -174,6 +171,34 @@ class DSMCEngine(Engine):
                     "collisions_per_s": c[0] / wall if wall > 0 else None}
         return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,
                            counters=counters)
+
+
+_CHUNK_ARRAYS = ("w2", "w4", "r2", "counters", "speeds")
+
+
+def _run_chunk(key, su, seed, bounds, first, last, keep_speeds, path, settings, resume):
+    """Batches [first, last) of a point, from their checkpoint when resuming, else run and saved."""
+    path = Path(path)
+    if resume and path.exists():
+        with np.load(path) as data:
+            if str(data["fingerprint"]) != settings:
+                raise GranbrownError(f"{path} belongs to another scene or settings; "
+                                     "remove it or run without --resume into another --out")
+            return {k: data[k] for k in (*_CHUNK_ARRAYS, "first", "last", "wall")}
+    start = time.perf_counter()
+    sums, counters, speeds = batches.run_chunk(su, seed, bounds, first, last, keep_speeds)
+    chunk = {**sums, "counters": counters, "speeds": speeds, "first": np.array(first), "last": np.array(last),
+             "wall": np.array(time.perf_counter() - start)}
+    save_npz(path, fingerprint=settings, **chunk)
+    return chunk
+
+
+def _advance(bar, chunk, bounds):
+    first, last = int(chunk["first"]), int(chunk["last"])
+    bar.update(int(bounds[last] - bounds[first]))
+    wall = float(chunk["wall"])
+    if wall > 0:
+        bar.set_postfix(coll_per_s=f"{chunk['counters'][:, 0].sum() / wall:.3g}")
 
 
 @contextmanager

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 
 from analysis.dumps import Trajectory
 from ... import theory
 from ...errors import GranbrownError, SceneError
-from ...parallel import is_root
+from ...parallel import distribute
 from ...progress import progress
 from ...theory.hydrodynamics import box_length, number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
@@ -117,15 +118,21 @@ class EDMDEngine(Engine):
         seeds = [replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
         paths = [folder / f"replica_{r:04d}.npz" for r in range(o["replicas"])]
         settings = fingerprint(setup.as_dict())
-        if not self.resume:
-            for path in paths:
-                path.unlink(missing_ok=True)
-        todo = [(setup, s, str(path), settings) for s, path in zip(seeds, paths) if not path.exists()]
-        bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica",
-                       initial=o["replicas"] - len(todo))
-        run_units(_run_and_save, todo, o["workers"], bar)
+        units = [(r, (setup, s, str(path), settings, self.resume)) for r, (s, path) in enumerate(zip(seeds, paths))]
+        bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
+
+        def counted(key, *args):
+            path = _run_and_save(key, *args)
+            bar.update(1)
+            return path
+
+        def in_pool(units):
+            return dict(zip([k for k, _ in units], run_units(_run_and_save, [(k, *a) for k, a in units],
+                                                             o["workers"], bar)))
+
+        done = distribute(counted, units, in_pool, what="edmd replicas")
         bar.close()
-        if not is_root():
+        if done is None:
             return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
         records = [_load(path, settings) for path in paths]
         if o["dump"]:
@@ -179,8 +186,11 @@ def _cooling_rate(record):
 _ARRAYS = ("ids", "positions", "velocities", "gas_temperature", "history_clock", "history_log_temperature")
 
 
-def _run_and_save(setup, seed, path, settings):
-    """One replica, saved atomically (a killed run keeps every finished replica)."""
+def _run_and_save(key, setup, seed, path, settings, resume):
+    """One replica, saved atomically (a killed run keeps every finished replica); with resume,
+    a replica already saved is not run again."""
+    if resume and Path(path).exists():
+        return path
     rec = run_replica(setup, seed)
     scalars = {k: v for k, v in rec.items() if k not in _ARRAYS}
     return save_npz(path, fingerprint=settings, record=json.dumps(scalars), **{k: rec[k] for k in _ARRAYS})

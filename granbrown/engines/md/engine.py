@@ -9,7 +9,7 @@ from analysis import observables as obs
 from analysis.dumps import read_dump, read_thermo
 from ... import theory
 from ...errors import MDError, ParameterError, SceneError
-from ...parallel import is_root
+from ...parallel import distribute
 from ...progress import progress
 from ...theory.hydrodynamics import number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
@@ -41,6 +41,7 @@ class MDEngine(Engine):
         "rescale": (True, is_boolean),
         "rescale_every": (500, is_integer(1)),
         "thermo_every": (500, is_integer(1)),
+        "ranks_per_replica": (1, is_integer(1)),    # under mpiexec: ranks that run one replica together
     }
 
     @classmethod
@@ -107,15 +108,22 @@ class MDEngine(Engine):
             restart_every=o["thermo_every"] * max(1, production_steps // (RESTARTS_PER_RUN * o["thermo_every"])))
         folders = [self.out_dir / f"md_point_{index:02d}" / f"replica_{r:03d}" for r in range(o["replicas"])]
         seeds = [replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
-        for folder in folders:
-            if not self.resume and (folder / names.DONE).exists() and is_root():
-                (folder / names.DONE).unlink()
+        units = [(r, (setup, f, s, self.resume)) for r, (f, s) in enumerate(zip(folders, seeds))]
         bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
-        records = run_units(run_replica, [(setup, f, s, self.resume) for f, s in zip(folders, seeds)],
-                            o["workers"], bar)
+
+        def counted(key, *args):
+            record = run_replica(*args)
+            bar.update(1)
+            return record
+
+        def in_pool(units):
+            return dict(zip([k for k, _ in units], run_units(run_replica, [a for _, a in units], o["workers"], bar)))
+
+        done = distribute(counted, units, in_pool, group=o["ranks_per_replica"], what="md replicas")
         bar.close()
-        if not is_root():
+        if done is None:
             return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
+        records = [done[r] for r in range(o["replicas"])]
         # rank 0 (or the only process) reads the dumps LAMMPS wrote
         trajs = [read_dump(f / names.PRODUCTION_DUMP, contact.dt, atom_type=names.TRACER_TYPE) for f in folders]
         thermos = [read_thermo(f / names.PRODUCTION_HISTORY) for f in folders]

@@ -17,6 +17,7 @@ import numpy as np
 from scipy.special import roots_genlaguerre
 
 from ...errors import MDError, ParameterError
+from ...parallel import self_comm
 from . import names
 from .lammps_loader import new_lammps
 
@@ -65,7 +66,7 @@ def _collide(e_input, kn, dt, tracer_mass, speeds, impacts, gaps, spacing=8.0):
     pairs = speeds.size
     side = int(math.ceil(math.sqrt(pairs)))
     tc = math.pi * math.sqrt(tracer_mass / (1 + tracer_mass) / kn)
-    lmp = new_lammps()
+    lmp = new_lammps(comm=self_comm())       # on one rank: extract_atom sees every atom
     try:
         lmp.commands_string(f"""
 units lj

@@ -10,7 +10,7 @@ import numpy as np
 
 from analysis.observables import homogeneity
 from ...errors import MDError
-from ...parallel import is_root
+from ...parallel import is_unit_root, unit_comm
 from ...theory.hydrodynamics import box_length
 from ..gas_tracers import GasTracerSetup
 from . import names
@@ -45,7 +45,7 @@ class MDSetup(GasTracerSetup):
 
 def run_stage(stage, folder, args, input_file):
     log = folder / f"{stage}.log"
-    lmp = new_lammps(["-log", str(log), "-screen", "none", "-nocite", *args])
+    lmp = new_lammps(["-log", str(log), "-screen", "none", "-nocite", *args], comm=unit_comm())
     try:
         lmp.file(str(names.inputs_folder() / input_file))
         state = gas_state_check(lmp)
@@ -123,8 +123,10 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
     """
     folder.mkdir(parents=True, exist_ok=True)
     done = folder / names.DONE
-    if done.exists():
+    if resume and done.exists():
         return json.loads(done.read_text())
+    if done.exists() and is_unit_root():          # a new run over an old folder: this replica runs again
+        done.unlink()
     common = setup.common_vars()
     production = dict(
         restart=folder / names.GAS_RESTART, K=setup.tracers, M=setup.tracer_mass, sigma=setup.tracer_diameter,
@@ -136,7 +138,7 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
     start = time.perf_counter()
     if resume and restarts and (folder / names.GAS_RESTART).exists():
         latest = restarts[-1]
-        if is_root():
+        if is_unit_root():
             _trim_dump(dump, _step_of(latest))
             _trim_history(history, _step_of(latest))
         gas_check = json.loads((folder / names.GAS_CHECK).read_text())
@@ -149,18 +151,18 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
         gas_check = run_stage("gas", folder, names.gas_stage_vars(
             setup.gas_particles, setup.solid_fraction, seed, setup.hcs_steps, folder / "gas", common, setup.start),
             names.GAS_INPUT)
-        if is_root():
+        if is_unit_root():
             (folder / names.GAS_CHECK).write_text(json.dumps(gas_check))
         mid = time.perf_counter()
         prod_check = run_stage("production", folder, names.lammps_vars(**production), names.PRODUCTION_INPUT)
     end = time.perf_counter()
-    if is_root():
+    if is_unit_root():
         _trim_dump(dump, setup.production_steps)     # one copy of every frame
         _trim_history(history, setup.production_steps)
         for old in folder.glob(names.PRODUCTION_RESTARTS):
             old.unlink()
     record = {"seed": seed, "gas_wall_s": mid - start, "production_wall_s": end - mid, "resumed": bool(
         resume and restarts), "gas_check": gas_check, "production_check": prod_check, "setup": asdict(setup)}
-    if is_root():
+    if is_unit_root():
         done.write_text(json.dumps(record, default=float))
     return record
