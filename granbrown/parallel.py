@@ -25,7 +25,8 @@ _RANK_VARIABLES = ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "SLURM_PROCID")
 FAIL_UNIT_VARIABLE = "GRANBROWN_TEST_FAIL_UNIT"
 
 
-#: rank 0's time: waiting for the slowest rank (load imbalance), exchanging results, merging
+#: the longest wait of a rank for the slowest one (load imbalance); rank 0's time exchanging
+#: and merging the results
 TIMINGS = ("imbalance_s", "communication_s", "merge_s")
 
 
@@ -209,14 +210,15 @@ def distribute(function, units, run_serial, group=1, what="units"):
             break
     start = time.perf_counter()
     w.barrier()
-    w.timings["imbalance_s"] += time.perf_counter() - start
+    waited = time.perf_counter() - start        # this rank's wait for the slowest one
     start = time.perf_counter()
-    gathered = w.gather((mine, failure))
+    gathered = w.gather((mine, failure, waited))
     if comm is not None:
         comm.Free()
     status = None
     if w.is_root:
-        failures = [f for _, f in gathered if f is not None]
+        failures = [f for _, f, _ in gathered if f is not None]
+        w.timings["imbalance_s"] += max(t for _, _, t in gathered)
         status = failures[0] if failures else None
     status = w.bcast(status)
     w.timings["communication_s"] += time.perf_counter() - start
@@ -231,7 +233,7 @@ def distribute(function, units, run_serial, group=1, what="units"):
         return None
     start = time.perf_counter()
     merged = {}
-    for part, _ in gathered:
+    for part, _, _ in gathered:
         merged.update(part)
     w.timings["merge_s"] += time.perf_counter() - start
     return merged

@@ -52,7 +52,7 @@ def scaling(engines, tmp):
               f"{res1['wall_time_s'] / res['wall_time_s']:13.2f} {100 * mpi['imbalance_s'] / two:12.2f} "
               f"{100 * mpi['communication_s'] / two:7.3f} {100 * mpi['merge_s'] / two:8.3f}", flush=True)
     print("speed-up: of the whole command (start-up, plan, run, results); run speed-up: of the engine's run alone; "
-          "imbalance: rank 0 waiting for the slower rank after its own units; comm: gathering the units' results "
+          "imbalance: the longest wait of a rank for the slower one after its own units; comm: gathering the units' results "
           "and the status; merge: rank 0 merging them; all in % of the whole command at 2 ranks")
 
 
