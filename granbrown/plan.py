@@ -109,5 +109,15 @@ def resolve(scene) -> Plan:
     for p in scene.points():
         pp = physics_plan(p, scene)
         cls.amend_plan(scene, p, pp)
+        if cls.statistical and _independent_trajectories(scene) == 1:
+            pp.off("standard_errors", "one independent trajectory: values without standard errors (the "
+                                      "*_stderr series are null); run at least 2")
         plans.append(pp)
     return Plan(points=plans)
+
+
+def _independent_trajectories(scene):
+    o = scene.options
+    if "replicas" in o:               # md, edmd: every tracer of every replica
+        return o["replicas"] * o["tracers"]
+    return scene.run.get("trajectories")

@@ -65,32 +65,38 @@ def main():
 
 
 def plot(rows, path):
-    """Signed error ± standard error against wall time: bias shows as an offset from 0."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6))
-    for ax, key, ref in ((axes[0], "T", "finite-Δ Sonine $T_\\infty/T_g$"), (axes[1], "D", "$D^*=1/2$")):
-        ax.axhline(0.0, color="k", lw=0.8)
+    """|error| and the standard error against wall time, log-log, each method in cost order.
+
+    Where |error| stays near the standard error the run is limited by statistics (both fall as
+    1/sqrt(cost), the dotted line); where |error| levels off above it, by the method's bias."""
+    fig, axes = plt.subplots(1, 2, figsize=(11.5, 4.8))
+    for ax, key, err_key, ref in ((axes[0], "T_error", "T_inf_stderr", "finite-Δ Sonine $T_\\infty/T_g$"),
+                                  (axes[1], "D_error", "D_star_stderr", "$D^*=1/2$")):
         for j, method in enumerate(dict.fromkeys(r["method"] for r in rows)):
-            sel = [r for r in rows if r["method"] == method]
+            sel = sorted((r for r in rows if r["method"] == method), key=lambda r: r["wall_s"])
             x = [r["wall_s"] for r in sel]
-            y = [r[f"{key}_error"] for r in sel]
-            e = [r["T_inf_stderr" if key == "T" else "D_star_stderr"] for r in sel]
-            ax.errorbar(x, y, yerr=e, fmt="o-", ms=4, capsize=2, color=f"C{j}", label=method)
-            for r, xx, yy in zip(sel, x, y):
-                ax.annotate(f"{r['value']:g}", (xx, yy), fontsize=6, xytext=(3, 3), textcoords="offset points")
-        if key == "D":
-            ax.axhline(rows[0]["D_ref_maxwell"] - 0.5, color="k", ls="--", lw=0.8,
-                       label="finite-Δ Maxwell $D^*$ − 1/2")
+            ax.plot(x, [abs(r[key]) for r in sel], "o-", ms=5, color=f"C{j}", label=f"{method}: |error|")
+            ax.plot(x, [r[err_key] for r in sel], "s--", ms=3, mfc="none", color=f"C{j}", lw=0.8,
+                    label=f"{method}: standard error")
+            for r, xx in zip(sel, x):
+                ax.annotate(f"{r['value']:g}", (xx, abs(r[key])), fontsize=6, xytext=(3, 3),
+                            textcoords="offset points")
+        exact = [r for r in rows if r["method"] == "exact"]
+        if exact:
+            top = max(exact, key=lambda r: r["wall_s"])
+            xs = [min(r["wall_s"] for r in rows), max(r["wall_s"] for r in rows)]
+            ax.plot(xs, [top[err_key] * (x / top["wall_s"]) ** -0.5 for x in xs], "k:", lw=1,
+                    label="statistics alone: ∝ 1/√cost")
         ax.set_xscale("log")
+        ax.set_yscale("log")
         ax.set_xlabel("wall time (s, 2 cores)")
-        ax.set_ylabel(f"error vs {ref}")
-        ax.legend(fontsize=7)
-        lim = 4 * max(abs(r["T_error" if key == "T" else "D_error"]) for r in rows if r["method"] == "exact"
-                      and r["trajectories"] >= 10000)
-        ax.set_ylim(-max(lim, 0.01), max(lim, 0.01))
+        ax.set_ylabel(f"|error| vs {ref}")
+        ax.grid(True, which="major", alpha=0.3)
     axes[0].set_title("tracer temperature plateau", fontsize=9)
     axes[1].set_title("reduced diffusion coefficient", fontsize=9)
-    fig.suptitle("DSMC accuracy vs cost: d=3, Δ=0.01, α_g=0.99, α=0.5, t* to 10; labels: N (exact) or t0 "
-                 "(points off scale are clipped)", fontsize=9)
+    axes[1].legend(fontsize=6.5, loc="upper right")
+    fig.suptitle("DSMC accuracy vs cost: d=3, Δ=0.01, α_g=0.99, α=0.5, t* to 10; labels: N (exact) or t0",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -85,6 +85,8 @@ def series_rows(results):
             y = np.asarray([np.nan if v is None else v for v in s[key]], dtype=float)
             err = np.asarray([np.nan if v is None else v for v in s[key + "_stderr"]], dtype=float)
             ok = np.isfinite(y) & np.isfinite(err) & (err > 0)
+            if not ok.any():                  # e.g. one trajectory: no standard error to compare with
+                continue
             for name, curve in curves.items():
                 try:
                     z = (y[ok] - curve(t[ok], p, ratio0)) / err[ok]

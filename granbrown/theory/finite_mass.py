@@ -151,6 +151,8 @@ def temperature_ratio_relaxation(times, p, gas="sonine", initial_ratio=1.0, cloc
     else:
         raise ParameterError("clock", "'t_star' or 's'", clock)
     times = np.asarray(times, dtype=float)
+    if times.size == 0:
+        return times
     target = 2 * eps
 
     def rhs(_, y):   # in ln γ, per unit of the chosen clock
