@@ -41,11 +41,13 @@ def collective(err):
     return err
 
 
+def _from_launcher(names, default):
+    """The first of the launcher's variables that is set (MPICH, Open MPI, Slurm)."""
+    return next((int(os.environ[n]) for n in names if n in os.environ), default)
+
+
 def _launched_size() -> int:
-    for name in _SIZE_VARIABLES:
-        if name in os.environ:
-            return int(os.environ[name])
-    return 1
+    return _from_launcher(_SIZE_VARIABLES, 1)
 
 
 @dataclass
@@ -102,10 +104,7 @@ def world() -> World:
 
 def rank() -> int:
     """World rank, from the launcher's environment (no MPI start-up needed to ask)."""
-    for name in _RANK_VARIABLES:
-        if name in os.environ:
-            return int(os.environ[name])
-    return 0
+    return _from_launcher(_RANK_VARIABLES, 0)
 
 
 def is_root() -> bool:
