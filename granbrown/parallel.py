@@ -94,7 +94,12 @@ def world() -> World:
         if _launched_size() > 1:
             from .engines.md.lammps_loader import preload_mpi
             preload_mpi()
-            from mpi4py import MPI
+            try:
+                from mpi4py import MPI
+            except ImportError:
+                raise collective(GranbrownError(
+                    f"launched by an MPI launcher with {_launched_size()} ranks, but mpi4py is not installed; "
+                    "pip install mpi4py (it runs on the MPICH of the lammps[mpi] wheel)")) from None
             comm = MPI.COMM_WORLD
             _world = World(comm=comm, rank=comm.Get_rank(), size=comm.Get_size())
         else:

@@ -22,8 +22,8 @@ from granbrown.parameters import Parameters
 from granbrown.plan import resolve
 from granbrown.theory.hydrodynamics import number_density
 
-#: the md engine's projection for the same statistics (fig7-md-paper; README, MD section)
-MD_PROJECTED_HOURS = 180.0
+#: the md engine's projection for the same statistics (fig7-md-paper; docs/cluster.md)
+MD_PROJECTED_HOURS = 598.0          # 1195 core-hours on 2 cores (scripts/bench_scale.py)
 
 
 def gas_setup(n, phi, cell_particles):

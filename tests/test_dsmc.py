@@ -57,6 +57,7 @@ def paper_run(tmp_path_factory):
                     observe=("temperature_ratio", "fourth_moment", "msd", "diffusion"))[0]
 
 
+@pytest.mark.crossval
 def test_temperature_ratio_follows_finite_mass_theory(paper_run):
     p = theory_point(paper_run)
     s = paper_run.series
@@ -153,6 +154,7 @@ def test_uniform_start_relaxes_to_gaussian(tmp_path):
     (dict(PAPER, alpha=0.5, mass_ratio=1e-4, alpha_g=0.9999), dict(trajectories=400, t_star_max=10.0)),
     (dict(PAPER, alpha=0.5, alpha_g=0.999, dimension=2, mass_ratio=0.002), dict(trajectories=4000, t_star_max=10.0)),
 ])
+@pytest.mark.crossval
 def test_hard_cases_agree_with_finite_mass_theory(tmp_path, system, run):
     r = run_dsmc(tmp_path, system, dict(samples=12, **run), observe=("temperature_ratio", "msd"))[0]
     assert all(np.isfinite(v).all() for v in map(np.asarray, r.series.values()))

@@ -43,6 +43,7 @@ def test_elastic_gas_conserves_energy_and_momentum_and_never_overlaps():
     assert c[K.C_RESCALES] == 0                                        # nothing to rescale in an elastic gas
 
 
+@pytest.mark.crossval
 @pytest.mark.parametrize("phi", [0.01, 0.2])
 def test_collision_rate_against_enskog(phi):
     """ν per disk at T_g = 1 against √(2π)nσχv_g with Henderson's χ (accurate to about 0.1 % at
@@ -81,6 +82,7 @@ def test_elastic_gas_is_maxwellian():
     assert np.all(np.abs(ratio - 1) < Z * err)
 
 
+@pytest.mark.crossval
 def test_haffs_law_with_the_theory_cooling_rate():
     """ζ(T_g = 1) = −d ln T_g/dC against Eq. (2.6) with χ; allowance |3a₂/16|·ζ, the first-Sonine
     correction itself (the next order is much smaller)."""
@@ -144,6 +146,7 @@ def fig7_dsmc(tmp_path_factory):
     return run_points(data, tmp_path_factory.mktemp("dsmc_fig7"))[0]
 
 
+@pytest.mark.crossval
 def test_tracer_agrees_with_dsmc_at_the_fig7_point(fig7_small, fig7_dsmc):
     """Within 4σ, plus the finite gas's momentum constraint (a tracer of mass share s has its
     ⟨Mv²⟩ lowered by the fraction s in equilibrium: 10 % here, 1.6 % at the paper's size)."""

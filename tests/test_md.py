@@ -145,6 +145,7 @@ def tracer_run(tmp_path_factory):
     return run_points(scene, out)[0], out
 
 
+@pytest.mark.crossval
 def test_tracer_temperature_relaxes_to_theory(tracer_run):
     r, _ = tracer_run
     s, sc_ = r.series, r.scalars
@@ -307,6 +308,7 @@ def test_backflow_estimate_grows_with_density_and_warns():
     assert "WARNING" in pl.resolve(scene).points[0].simulated["correlated_collisions"]
 
 
+@pytest.mark.crossval
 def test_edmd_agrees_with_md_on_the_same_tracer_scene(tracer_run, tmp_path):
     """The same scene by exact hard disks: agreement within 4σ plus each engine's stated
     finite-gas momentum share (the soft-contact bias itself is below these errors)."""
