@@ -120,7 +120,7 @@ def frame_chunks(path, size=1 << 25):
                 held += len(piece)
                 if held < size:
                     continue
-                data = rest + b"".join(pieces)
+                data = b"".join([rest, *pieces])
                 pieces, held = [], 0
                 cut = data.rfind(marker)
                 if cut < 0:
@@ -132,6 +132,6 @@ def frame_chunks(path, size=1 << 25):
         warnings.warn(f"{path}: the compressed stream ends early; the frames before the cut are kept")
     except STREAM_ERRORS as err:
         raise DumpError(f"{path}: the compressed stream is damaged ({err})") from None
-    rest += b"".join(pieces)
+    rest = b"".join([rest, *pieces])
     if rest:
         yield rest

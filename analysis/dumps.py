@@ -16,7 +16,6 @@ import multiprocessing
 import os
 import sys
 import warnings
-from contextlib import closing
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -89,7 +88,7 @@ def read_frames(path, reader="numpy", workers=None, unwrap=None) -> Frames:
     layout = read_layout(path)
     conv = coordinates.choose(layout.columns, path, unwrap)
     if reader == "mdanalysis":
-        return _read_mdanalysis(path, layout, conv)
+        return _read_mdanalysis(path, conv)
     return _read_numpy(path, layout, conv, workers)
 
 
@@ -237,7 +236,8 @@ def _parse_chunk(chunk, layout: Layout, usecols):
     if np.any(ids != ids[:1]) or np.any(np.diff(ids[0]) < 0):      # atoms in their own order in each frame
         order = np.argsort(ids, axis=1, kind="stable")
         data = np.take_along_axis(data, order[:, :, None], axis=1)
-    return {**out, "steps": steps, "bounds": bounds, "data": data, "frames": complete}
+    return {**out, "steps": steps, "bounds": bounds, "data": data, "frames": complete,
+            "first_frame": lines[h:block]}
 
 
 def _row_of(message):
@@ -274,18 +274,15 @@ def _join_blocks(path, layout, conv, parts) -> Frames:
     joined = {name: np.concatenate([p.pop(name) for p in parts]) for name in ("steps", "length", "positions")}
     velocities = np.concatenate([p.pop("velocities") for p in parts]) if conv.velocity else None
     _check_steps(path, joined["steps"])
-    return Frames(path=str(path), conv=conv, **joined, ids=ids, types=_types(path, layout, conv, ids),
+    return Frames(path=str(path), conv=conv, **joined, ids=ids, types=_types(parts[0]["first_frame"], conv, ids),
                   velocities=velocities)
 
 
-def _types(path, layout, conv, ids):
-    """Atom types (as written: numbers or labels) of the first frame, in the order of `ids`."""
+def _types(atom_lines, conv, ids):
+    """Atom types (as written: numbers or labels) of the first frame's atom lines, in the order of `ids`."""
     if conv.type is None:
         return np.full(ids.size, "1")
-    with closing(frame_chunks(path, size=1 << 20)) as chunks:
-        chunk = next(chunks)
-    lines = chunk.split(b"\n")[layout.header_lines:layout.lines_per_frame]
-    by_id = {int(float(f[conv.id])): f[conv.type].decode() for f in (line.split() for line in lines)}
+    by_id = {int(float(f[conv.id])): f[conv.type].decode() for f in (line.split() for line in atom_lines)}
     return np.array([by_id[i] for i in ids.tolist()])
 
 
@@ -303,7 +300,7 @@ MDA_CONVENTION = {(False, False): "unwrapped", (True, False): "scaled_unwrapped"
                   (True, True): "scaled"}
 
 
-def _read_mdanalysis(path, layout, conv) -> Frames:
+def _read_mdanalysis(path, conv) -> Frames:
     import MDAnalysis as mda      # a slow import, only for this reader
     path = Path(path)
     kind = compression(path)

@@ -184,7 +184,7 @@ def check_ranks(units, what, group=1):
 
 
 def distribute(function, units, run_serial, group=1, what="units"):
-    """Run `function(key, *args)` for every (key, args) in `units` over the ranks, in groups of
+    """Run `function(*args)` for every (key, args) in `units` over the ranks, in groups of
     `group` ranks (the function then runs inside `unit_communicator(group_comm)`).
 
     Serial (no mpiexec): `run_serial(units)` runs them (a process pool, or in turn). Returns on
@@ -205,7 +205,7 @@ def distribute(function, units, run_serial, group=1, what="units"):
             if fail_unit is not None and str(key) == fail_unit:
                 raise SimulationError(f"failure injected by {FAIL_UNIT_VARIABLE}={fail_unit}")
             with unit_communicator(comm):
-                result = function(key, *args)
+                result = function(*args)
             if comm is None or comm.Get_rank() == 0:
                 mine[key] = result
         except Exception as err:  # noqa: BLE001 (reported by rank 0 with the rank and unit, then re-raised there)

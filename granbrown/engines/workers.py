@@ -3,7 +3,7 @@ import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
-from ..parallel import world_size
+from ..parallel import distribute, world_size
 
 
 def run_units(function, arguments, workers, bar):
@@ -26,3 +26,17 @@ def run_units(function, arguments, workers, bar):
             future.result()
             bar.update(1)
         return [f.result() for f in futures]
+
+
+def run_replicas(function, arguments, workers, bar, group=1, what="replicas"):
+    """{k: function(*arguments[k])}: under mpiexec spread over the ranks (in groups of `group`,
+    rank 0 gets them all, the others None), else in `workers` processes; `bar` counts them."""
+    def counted(*args):
+        result = function(*args)
+        bar.update(1)
+        return result
+
+    def in_pool(units):
+        return dict(zip([k for k, _ in units], run_units(function, [a for _, a in units], workers, bar)))
+
+    return distribute(counted, list(enumerate(arguments)), in_pool, group=group, what=what)

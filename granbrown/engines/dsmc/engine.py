@@ -114,15 +114,15 @@ class DSMCEngine(Engine):
             done = {}
             with _deferred_interrupt() as interrupted:
                 for key, args in units:
-                    done[key] = _run_chunk(key, *args)
+                    done[key] = _run_chunk(*args)
                     _advance(bar, done[key], bounds)
                     if interrupted():
                         bar.close()
                         raise KeyboardInterrupt
             return done
 
-        def counted(key, *args):
-            chunk = _run_chunk(key, *args)
+        def counted(*args):
+            chunk = _run_chunk(*args)
             _advance(bar, chunk, bounds)
             return chunk
 
@@ -176,7 +176,7 @@ class DSMCEngine(Engine):
 _CHUNK_ARRAYS = ("w2", "w4", "r2", "counters", "speeds")
 
 
-def _run_chunk(key, su, seed, bounds, first, last, keep_speeds, path, settings, resume):
+def _run_chunk(su, seed, bounds, first, last, keep_speeds, path, settings, resume):
     """Batches [first, last) of a point, from their checkpoint when resuming, else run and saved."""
     path = Path(path)
     if resume and path.exists():

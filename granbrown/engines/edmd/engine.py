@@ -10,7 +10,6 @@ import numpy as np
 from analysis.dumps import Trajectory
 from ... import theory
 from ...errors import GranbrownError, SceneError
-from ...parallel import distribute
 from ...progress import progress
 from ...theory.hydrodynamics import box_length, number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
@@ -18,7 +17,7 @@ from ..base import Engine, PointResult
 from ..checkpoints import fingerprint, save_npz
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, hcs_verdict, ignored_run_keys, plan_correlated_collisions,
                            replica_seed, tracer_observables, validate_tracers)
-from ..workers import run_units
+from ..workers import run_replicas
 from .dump import write_tracer_dump
 from .replica import EDMDSetup, run_replica
 
@@ -118,19 +117,9 @@ class EDMDEngine(Engine):
         seeds = [replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
         paths = [folder / f"replica_{r:04d}.npz" for r in range(o["replicas"])]
         settings = fingerprint(setup.as_dict())
-        units = [(r, (setup, s, str(path), settings, self.resume)) for r, (s, path) in enumerate(zip(seeds, paths))]
         bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
-
-        def counted(key, *args):
-            path = _run_and_save(key, *args)
-            bar.update(1)
-            return path
-
-        def in_pool(units):
-            return dict(zip([k for k, _ in units], run_units(_run_and_save, [(k, *a) for k, a in units],
-                                                             o["workers"], bar)))
-
-        done = distribute(counted, units, in_pool, what="edmd replicas")
+        done = run_replicas(_run_and_save, [(setup, s, str(path), settings, self.resume) for s, path in zip(seeds, paths)],
+                            o["workers"], bar, what="edmd replicas")
         bar.close()
         if done is None:
             return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
@@ -186,7 +175,7 @@ def _cooling_rate(record):
 _ARRAYS = ("ids", "positions", "velocities", "gas_temperature", "history_clock", "history_log_temperature")
 
 
-def _run_and_save(key, setup, seed, path, settings, resume):
+def _run_and_save(setup, seed, path, settings, resume):
     """One replica, saved atomically (a killed run keeps every finished replica); with resume,
     a replica already saved is not run again."""
     if resume and Path(path).exists():

@@ -9,14 +9,13 @@ from analysis import observables as obs
 from analysis.dumps import read_dump, read_thermo
 from ... import theory
 from ...errors import MDError, ParameterError, SceneError
-from ...parallel import distribute
 from ...progress import progress
 from ...theory.hydrodynamics import number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
 from ..base import Engine, PointResult
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, hcs_verdict, ignored_run_keys, plan_correlated_collisions,
                            replica_seed, tracer_observables, validate_tracers)
-from ..workers import run_units
+from ..workers import run_replicas
 from . import fidelity, names
 from .estimators import measured_cooling_rate
 from .stages import MDSetup, run_replica
@@ -108,18 +107,9 @@ class MDEngine(Engine):
             restart_every=o["thermo_every"] * max(1, production_steps // (RESTARTS_PER_RUN * o["thermo_every"])))
         folders = [self.out_dir / f"md_point_{index:02d}" / f"replica_{r:03d}" for r in range(o["replicas"])]
         seeds = [replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
-        units = [(r, (setup, f, s, self.resume)) for r, (f, s) in enumerate(zip(folders, seeds))]
         bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
-
-        def counted(key, *args):
-            record = run_replica(*args)
-            bar.update(1)
-            return record
-
-        def in_pool(units):
-            return dict(zip([k for k, _ in units], run_units(run_replica, [a for _, a in units], o["workers"], bar)))
-
-        done = distribute(counted, units, in_pool, group=o["ranks_per_replica"], what="md replicas")
+        done = run_replicas(run_replica, [(setup, f, s, self.resume) for f, s in zip(folders, seeds)], o["workers"],
+                            bar, group=o["ranks_per_replica"], what="md replicas")
         bar.close()
         if done is None:
             return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
