@@ -99,8 +99,8 @@ def test_where_the_theory_holds_the_edges_agree_with_it(tmp_path, case):
     engine, system, run, options = FINITE[case]
     point = run_points(_scene(engine, system, run, {"method": "exact"}), tmp_path)[0]
     ratio, err = point.scalar("temperature_ratio_plateau")
-    # Δ = 0.01: the finite-Δ first-Sonine value; its own error at this Δ is O(Δ²) ~ 1e-4
-    assert abs(ratio - point.theory["temperature_ratio_sonine"]) < Z * err + 1e-3
+    # Δ = 0.01: the finite-Δ first-Sonine value, whose own error at this Δ is far below the statistics
+    assert abs(ratio - point.theory["temperature_ratio_sonine"]) < Z * err
 
 
 @pytest.mark.parametrize("engine,system,run,options,words", list(CLEAR_ERRORS.values()), ids=list(CLEAR_ERRORS))
