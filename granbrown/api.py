@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from . import results as rs
+from .cost import apply_target, cost_record, project_scene
 from .engines import engine_class
 from .parallel import TIMINGS, abort_others, finish, is_root, world
 from .plan import resolve
@@ -20,14 +21,15 @@ from .scene import Scene, apply_overrides, from_dict, load
 
 
 def load_scene(scene_or_path, overrides=()) -> Scene:
-    """A Scene from a built-in name, a TOML path, a dict, or a Scene (overrides: `TABLE.KEY=VALUE`)."""
+    """A Scene from a built-in name, a TOML path, a dict, or a Scene (overrides: `TABLE.KEY=VALUE`);
+    with run.target_error, its trajectories or replicas are chosen by the cost model."""
     if isinstance(scene_or_path, Scene):
         if overrides:
-            return from_dict(apply_overrides(_editable(scene_or_path), overrides), scene_or_path.source)
+            return apply_target(from_dict(apply_overrides(_editable(scene_or_path), overrides), scene_or_path.source))
         return scene_or_path
     if isinstance(scene_or_path, dict):
-        return from_dict(apply_overrides(dict(scene_or_path), overrides), "dict")
-    return load(None if scene_or_path is None else str(scene_or_path), overrides)
+        return apply_target(from_dict(apply_overrides(dict(scene_or_path), overrides), "dict"))
+    return apply_target(load(None if scene_or_path is None else str(scene_or_path), overrides))
 
 
 def _editable(scene: Scene) -> dict:
@@ -47,6 +49,7 @@ def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress
     out.mkdir(parents=True, exist_ok=True)
     engine = engine_class(scene.engine)(scene, plan, out, progress=progress, resume=resume)
     world().timings.update(dict.fromkeys(TIMINGS, 0.0))
+    projections = project_scene(scene)
     try:
         start = time.perf_counter()
         point_results = engine.run()
@@ -57,6 +60,7 @@ def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress
         data = rs.assemble(scene, plan, scene.engine, wall, point_results)
         w = world()
         data["mpi"] = {"ranks": w.size, **w.timings}       # rank 0's imbalance, communication, merge times
+        data["cost"] = rs.json_safe(cost_record(projections, wall))
         paths = rs.write(data, out)
         if report:
             path, figures = write_report(out)

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from analysis.analyze import TracerEnsemble
-from . import theory
+from . import calibration, cost, theory
 from .api import load_scene, run_scene
 from .errors import USER_ERRORS, GranbrownError, ParameterError
 from .parameters import Parameters
@@ -43,6 +43,7 @@ def _cmd_show(args):
     print(json.dumps(s.to_dict(), indent=1))
     print(f"{len(s.points())} point(s)")
     print(_describe_plan(resolve(s).as_dict()))
+    print(cost.describe(cost.project_scene(s)))
 
 
 def _cmd_theory(args):
@@ -67,10 +68,14 @@ def _cmd_run(args):
     if is_root():
         print(f"scene {s.name!r} ({s.source}), engine {s.engine}, {len(s.points())} point(s) -> {out}")
         print(_describe_plan(resolve(s).as_dict()))
+        print(cost.describe(cost.project_scene(s)))
     results = run_scene(s, out, resume=args.resume, progress=not args.quiet)
     if results is None:          # an MPI rank other than 0
         return
     print(_summary_table(results.data))
+    projected = results.data["cost"]["projected_wall_s"]
+    if projected:
+        print(f"wall time {results.wall_time:.3g} s against {projected:.3g} s projected")
     print(f"done in {results.wall_time:.2f} s; wrote " + ", ".join(str(p) for p in results.paths))
 
 
@@ -105,6 +110,16 @@ def _cmd_analyze(args):
         print("note: --mass not given; temperatures assume mass 1 (dump masses are not the real ones)")
     print(f"{ens.results['trajectories']} trajectories, {ens.results['frames']} frames, d = "
           f"{ens.results['dimension']}; wrote " + ", ".join(map(str, written)))
+
+
+def _cmd_calibrate(args):
+    engines = args.engines.split(",")
+    for e in engines:
+        if e not in ("dsmc", "edmd", "md"):
+            raise ParameterError("--engines", "a comma list of dsmc, edmd, md", args.engines)
+    rates = calibration.measure(engines, quick=args.quick)
+    path = calibration.save(rates, args.out)
+    print(f"wrote {path}")
 
 
 def build_parser():
@@ -155,6 +170,12 @@ def build_parser():
                     help="numpy (default: float64, parallel) or MDAnalysis's LAMMPS dump reader")
     an.add_argument("--out", required=True)
     an.set_defaults(func=_cmd_analyze)
+    cal = sub.add_parser("calibrate", help="time short runs of each engine and store the cost model's rates")
+    cal.add_argument("--engines", default="dsmc,edmd,md", help="comma list (default: dsmc,edmd,md)")
+    cal.add_argument("--quick", action="store_true", help="shorter timings (rougher rates)")
+    cal.add_argument("--out", help=f"where to write (default: ${calibration.ENV_FILE} or "
+                                   "~/.cache/granbrown/calibration.json)")
+    cal.set_defaults(func=_cmd_calibrate)
     rep = sub.add_parser("report", help="figures and a Markdown report from a results folder")
     rep.add_argument("folder")
     rep.add_argument("--compare", nargs="+", default=[], metavar="DIR",

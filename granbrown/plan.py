@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from .cost import target_reason
 from .engines import engine_class
 from .theory import enskog_chi, epsilon, sonine_a2
 
@@ -112,6 +113,9 @@ def resolve(scene) -> Plan:
         if cls.statistical and _independent_trajectories(scene) == 1:
             pp.off("standard_errors", "one independent trajectory: values without standard errors (the "
                                       "*_stderr series are null); run at least 2")
+        reason = target_reason(scene)
+        if reason:
+            pp.on("target_error", reason)
         plans.append(pp)
     return Plan(points=plans)
 

@@ -19,7 +19,7 @@ from .engines import engine_class, engine_names
 from .errors import SceneError
 from .parameters import Parameters
 from .theory import epsilon, log_time_from_t_star, t_star_from_log_time
-from .validation import is_integer, is_one_of, is_positive, unknown_key_error, validate_table
+from .validation import is_in, is_integer, is_one_of, is_positive, unknown_key_error, validate_table
 
 OBSERVABLES = ("temperature_ratio", "msd", "fourth_moment", "velocity_distribution", "diffusion")
 SYSTEM_KEYS = {"dimension": None, "mass_ratio": None, "alpha": None, "alpha_g": None,
@@ -37,6 +37,9 @@ RUN_KEYS = {
     "spacing": ("log", is_one_of("log", "linear")),
     "initial_temperature_ratio": (1.0, is_positive),
     "initial_distribution": ("maxwellian", is_one_of("maxwellian", "uniform")),
+    "target_error": (None, is_in(0.0, 1.0, low_open=True, high_open=True)),   # relative, of target_quantity
+    "target_quantity": ("temperature_ratio_plateau", is_one_of("temperature_ratio_plateau", "reduced_diffusion",
+                                                              "msd_final")),
 }
 
 

@@ -14,46 +14,14 @@ import math
 import time
 
 
-from granbrown import theory
 from granbrown.api import load_scene
-from granbrown.engines.edmd import kernel as K, replica as R
+from granbrown.engines.edmd import replica as R
 from granbrown.engines.edmd.engine import EDMDEngine
-from granbrown.parameters import Parameters
+from granbrown.engines.edmd.throughput import throughput
 from granbrown.plan import resolve
-from granbrown.theory.hydrodynamics import number_density
 
 #: the md engine's projection for the same statistics (fig7-md-paper; docs/cluster.md)
 MD_PROJECTED_HOURS = 598.0          # 1195 core-hours on 2 cores (scripts/bench_scale.py)
-
-
-def gas_setup(n, phi, cell_particles):
-    p = Parameters(2, 1.0, 1.0, 0.99, solid_fraction=phi)
-    nu = float(theory.fokker_planck.gas_collision_frequency(p, number_density(phi), 1.0))
-    return R.EDMDSetup(dimension=2, gas_particles=n, solid_fraction=phi, tracers=1, tracer_mass=1.0,
-                       tracer_diameter=1.0, alpha=1.0, alpha_g=0.99, collision_frequency=nu, hcs_clock=0.0,
-                       production_clock=1.0, out_clock=(0.0,), initial_ratio=1.0, collapse_time=1e-6,
-                       cell_particles=cell_particles, max_events=10**12), nu
-
-
-def state_bytes(S):
-    return sum(a.nbytes for a in S)
-
-
-def throughput(n, phi, collisions, cell_particles):
-    su, nu = gas_setup(n, phi, cell_particles)
-    start = time.perf_counter()
-    S, g, c, prm, ip = R.new_gas(su, 1)
-    setup_s = time.perf_counter() - start
-    R.advance_to(S, g, c, prm, ip, 2.0 / nu, su, "warm-up")                 # compiled, and relaxed a little
-    first, events = int(c[K.C_COLLISIONS]), int(c[K.C_EVENTS])
-    clock = g[K.G_CLOCK] + 2.0 * collisions / n / nu
-    start = time.perf_counter()
-    R.advance_to(S, g, c, prm, ip, clock, su, "measure")
-    wall = time.perf_counter() - start
-    done = int(c[K.C_COLLISIONS]) - first
-    return {"N": n, "phi": phi, "cells_per_side": int(ip[K.I_M]), "collisions": done, "wall_s": wall,
-            "collisions_per_s": done / wall, "events_per_collision": (int(c[K.C_EVENTS]) - events) / done,
-            "bytes_per_particle": state_bytes(S) / n, "setup_s": setup_s}
 
 
 def main():

@@ -1,10 +1,29 @@
 """The interface every engine shares."""
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..parallel import is_root
+from ..parallel import is_root, world_size
+
+
+@dataclass(frozen=True)
+class Work:
+    """An engine's work at one point (granbrown/cost.py): `amount` per unit in `unit`s."""
+    amount: float
+    unit: str                   # "collisions", "steps" or "atom-steps"
+    units: int                  # trajectories (dsmc) or replicas (md, edmd)
+    trajectories_per_unit: int  # 1 for dsmc, the tracers for md and edmd
+    parallel: int               # units that run at once (dsmc: 1, its threads are in the rate)
+    rate_key: tuple             # what calibration.rate looks up
+
+
+def replicas_at_once(workers):
+    """Replicas that run at the same time: the MPI ranks, else the worker processes."""
+    if world_size() > 1:
+        return world_size()
+    return workers or os.cpu_count() or 1
 
 
 @dataclass
@@ -45,6 +64,11 @@ class Engine:
         self.scene, self.plan, self.out_dir = scene, plan, Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.progress, self.resume = progress, resume
+
+    @classmethod
+    def work(cls, scene, p) -> Work | None:
+        """The point's work for the cost model; None for closed forms."""
+        return None
 
     def run(self):
         if not self.statistical and not is_root():      # under MPI, closed forms are rank 0's alone

@@ -1,6 +1,7 @@
 """The `dsmc` engine: plan → kernel chunks (checkpointed) → shared observables."""
 from __future__ import annotations
 
+import math
 import signal
 import time
 from contextlib import contextmanager
@@ -16,9 +17,9 @@ from ...errors import GranbrownError, SceneError
 from ...parallel import distribute, threads_per_rank, world
 from ...progress import progress
 from ...validation import is_in, is_integer, is_one_of, is_positive
-from ..base import Engine, PointResult
+from ..base import Engine, PointResult, Work
 from ..checkpoints import fingerprint, save_npz
-from . import batches
+from . import batches, kernel
 
 class DSMCEngine(Engine):
     name = "dsmc"
@@ -68,6 +69,20 @@ class DSMCEngine(Engine):
         if "velocity_histogram" in pp:
             pp.on("velocity_histogram", f"observable 'velocity_distribution' needs it: final speeds, "
                                         f"{o['histogram_bins']} bins up to {o['histogram_max']:g} thermal speeds")
+
+    @classmethod
+    def work(cls, scene, p):
+        """Per trajectory: tracer collisions λ⟨|w − c₁|⟩τ_max, with ⟨|w − c₁|⟩ = ⟨|c₁|⟩(1 + ΔT∞/T_g)^½
+        for Gaussian w and c₁ (exact), or the fixed-step scheme's steps."""
+        su = cls._setup(scene, p)
+        if scene.options["method"] == "fixed-step":
+            return Work(amount=batches.fixed_step_count(su), unit="steps", units=scene.run["trajectories"],
+                        trajectories_per_unit=1, parallel=1, rate_key=("dsmc", "fixed-step"))
+        ratio = float(theory.asymptotic_temperature_ratio(p)) if theory.epsilon(p) < 1 else 1.0
+        amount = (su.prm[kernel.P_LAM] * su.prm[kernel.P_MEAN_C] * math.sqrt(1 + p.mass_ratio * ratio)
+                  * float(su.out_tau[-1]))
+        return Work(amount=amount, unit="collisions", units=scene.run["trajectories"], trajectories_per_unit=1,
+                    parallel=1, rate_key=("dsmc", "exact"))
 
     @classmethod
     def _setup(cls, scene, p, pp=None):

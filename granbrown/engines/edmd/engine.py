@@ -13,7 +13,7 @@ from ...errors import GranbrownError, SceneError
 from ...progress import progress
 from ...theory.hydrodynamics import box_length, number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
-from ..base import Engine, PointResult
+from ..base import Engine, PointResult, Work, replicas_at_once
 from ..checkpoints import fingerprint, save_npz
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, hcs_verdict, ignored_run_keys, plan_correlated_collisions,
                            replica_seed, tracer_observables, validate_tracers)
@@ -84,16 +84,33 @@ class EDMDEngine(Engine):
         mass = 1 / p.mass_ratio
         return mass / (o["gas_particles"] - o["tracers"] + o["tracers"] * mass)
 
+    @classmethod
+    def work(cls, scene, p):
+        """Collisions per replica: each gas disk's HCS and production collisions (Enskog), and
+        the tracers' (a tracer meets the gas at relative speed (1 + ΔT/T_g)^½ v_g, not √2 v_g)."""
+        o = scene.options
+        su = cls.setup_for(scene, p)
+        gas = 0.5 * o["gas_particles"] * su.collision_frequency * (su.hcs_clock + su.production_clock)
+        tracer = o["tracers"] * su.collision_frequency * su.production_clock * (
+            0.5 * (1 + p.size_ratio)) ** (p.dimension - 1) * np.sqrt((1 + p.mass_ratio * su.initial_ratio) / 2)
+        return Work(amount=gas + tracer, unit="collisions", units=o["replicas"], trajectories_per_unit=o["tracers"],
+                    parallel=replicas_at_once(o["workers"]),
+                    rate_key=("edmd", p.dimension, p.solid_fraction, o["gas_particles"], o["cell_particles"]))
+
     # --- one point ---------------------------------------------------------------------
 
     def setup(self, p):
+        return self.setup_for(self.scene, p)
+
+    @staticmethod
+    def setup_for(scene, p):
         """The replicas' set-up at point p: the scene's t* grid mapped onto the collision clock."""
-        o, run = self.scene.options, self.scene.run
+        o, run = scene.options, scene.run
         eps = theory.require_fp_domain(p)
         n = number_density(p.solid_fraction, p.dimension)
         rate = p.a * (1 - eps) * float(theory.friction_coefficient(p, n, 1.0))       # dt*/dC
         nu = float(theory.fokker_planck.gas_collision_frequency(p, n, 1.0))
-        grid = self.scene.output_grid(p)["t_star"]
+        grid = scene.output_grid(p)["t_star"]
         clocks = np.concatenate([[0.0], np.asarray(grid) / rate])
         production = clocks[-1]
         per_particle = o["hcs_collisions"] + nu * production        # expected collisions of each disk

@@ -12,7 +12,7 @@ from ...errors import MDError, ParameterError, SceneError
 from ...progress import progress
 from ...theory.hydrodynamics import number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
-from ..base import Engine, PointResult
+from ..base import Engine, PointResult, Work, replicas_at_once
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, hcs_verdict, ignored_run_keys, plan_correlated_collisions,
                            replica_seed, tracer_observables, validate_tracers)
 from ..workers import run_replicas
@@ -80,26 +80,45 @@ class MDEngine(Engine):
             pp.on("velocity_histogram", "observable 'velocity_distribution' needs it: tracer speeds of the last "
                                         f"dump frame, {o['histogram_bins']} bins to c = {o['histogram_max']:g}")
 
-    def run_point(self, index, p, pp):
-        o, run = self.scene.options, self.scene.run
-        contact = fidelity.contact_model(p.alpha_g, p.alpha, p.mass_ratio, o["max_overlap"], o["approach_speed"],
-                                         o["steps_per_contact"])
+    @staticmethod
+    def step_counts(scene, p, dt):
+        """(HCS steps, production steps, first dump step) of one replica at time step dt."""
+        o, run = scene.options, scene.run
         n = number_density(p.solid_fraction)
         eps = theory.require_fp_domain(p)
-        ge = float(theory.friction_coefficient(p, n, 1.0))
-        rate = p.a * (1 - eps) * ge                                 # dt*/dt at T_g = 1
+        rate = p.a * (1 - eps) * float(theory.friction_coefficient(p, n, 1.0))     # dt*/dt at T_g = 1
         if o["rescale"]:
             t_max = run["t_star_max"] / rate
         else:
             t_max = float(theory.time_from_t_star(run["t_star_max"], p, n, 1.0))
         t_min = (run["t_star_min"] or run["t_star_max"] * 1e-3) / rate
         mean_free_time = 1 / float(theory.fokker_planck.gas_collision_frequency(p, n, 1.0))
-        production_steps = int(math.ceil(t_max / contact.dt))
+        return (int(math.ceil(o["hcs_collisions"] * mean_free_time / dt)), int(math.ceil(t_max / dt)),
+                max(1, int(t_min / dt)))
+
+    @classmethod
+    def work(cls, scene, p):
+        """Atom-steps per replica; dt from the contact stiffness (the calibration of the realised
+        restitution does not change it)."""
+        o = scene.options
+        dt = fidelity.contact_time(o["max_overlap"], o["approach_speed"]) / o["steps_per_contact"]
+        hcs, production, _ = cls.step_counts(scene, p, dt)
+        atoms = o["gas_particles"]
+        return Work(amount=atoms * (hcs + production), unit="atom-steps", units=o["replicas"],
+                    trajectories_per_unit=o["tracers"], parallel=replicas_at_once(o["workers"]),
+                    rate_key=("md",))
+
+    def run_point(self, index, p, pp):
+        o, run = self.scene.options, self.scene.run
+        contact = fidelity.contact_model(p.alpha_g, p.alpha, p.mass_ratio, o["max_overlap"], o["approach_speed"],
+                                         o["steps_per_contact"])
+        n = number_density(p.solid_fraction)
+        hcs_steps, production_steps, first_dump = self.step_counts(self.scene, p, contact.dt)
         setup = MDSetup(
             gas_particles=o["gas_particles"], solid_fraction=p.solid_fraction, tracers=o["tracers"],
             tracer_mass=1 / p.mass_ratio, tracer_diameter=p.size_ratio, alpha=p.alpha, alpha_g=p.alpha_g,
-            rescale=o["rescale"], hcs_steps=int(math.ceil(o["hcs_collisions"] * mean_free_time / contact.dt)),
-            production_steps=production_steps, first_dump=max(1, int(t_min / contact.dt)),
+            rescale=o["rescale"], hcs_steps=hcs_steps,
+            production_steps=production_steps, first_dump=first_dump,
             frames=run["samples"], spacing=run["spacing"], initial_ratio=run["initial_temperature_ratio"],
             rescale_every=o["rescale_every"], thermo_every=o["thermo_every"], min_distance=names.MIN_DISTANCE,
             contact=contact,

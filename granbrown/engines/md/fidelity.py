@@ -47,6 +47,11 @@ def stiffness(max_overlap, approach_speed, temperature=1.0):
     return GAS_GAS_REDUCED_MASS * u**2 / max_overlap**2
 
 
+def contact_time(max_overlap, approach_speed, temperature=1.0):
+    """t_c = π (m_eff/k_n)^½ of a gas–gas contact."""
+    return math.pi * math.sqrt(GAS_GAS_REDUCED_MASS / stiffness(max_overlap, approach_speed, temperature))
+
+
 def contact_script(kn, dt, e_gg, e_gt):
     """LAMMPS commands that set the production contact model (lammps_inputs/contacts.in) on
     atoms that already exist: the calibration runs and the tests use the same file."""
@@ -143,7 +148,7 @@ def contact_model(alpha_g, alpha, mass_ratio, max_overlap=0.005, approach_speed=
     if steps_per_contact < 5:
         raise ParameterError("md.steps_per_contact", ">= 5 for a resolved contact", steps_per_contact)
     kn = stiffness(max_overlap, approach_speed, temperature)
-    tc = math.pi * math.sqrt(GAS_GAS_REDUCED_MASS / kn)
+    tc = contact_time(max_overlap, approach_speed, temperature)
     dt = tc / steps_per_contact
     real_gg, _ = phase_averaged_restitution(alpha_g, kn, dt, 1.0)
     real_gt, spread = phase_averaged_restitution(alpha, kn, dt, 1.0 / mass_ratio)

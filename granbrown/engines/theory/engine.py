@@ -10,7 +10,8 @@ class TheoryEngine(Engine):
     statistical = False
     option_schema = {}
     ignored_run_keys = {"seed": "closed forms draw no random numbers",
-                        "trajectories": "closed forms sample no trajectories"}
+                        "trajectories": "closed forms sample no trajectories",
+                        "target_error": "closed forms have no statistical error"}
 
     @classmethod
     def amend_plan(cls, scene, p, pp):

@@ -1,0 +1,218 @@
+"""Cost and error before a run: the projected wall time and the expected standard errors of
+each point (docs/accuracy_cost.md §1).
+
+Wall time = work / (rate × units run at once). Each engine states its work from the physics
+(`Engine.work`): tracer collisions per trajectory for dsmc, gas collisions per replica for
+edmd, atom-steps per replica for md. The rates come from `granbrown calibrate` on this
+machine (granbrown/calibration.py), or from the defaults shipped with the package.
+
+The standard errors come from the Fokker–Planck statistics of each estimator. The reduced
+velocity is an Ornstein–Uhlenbeck process of unit rate in t*, so for one trajectory in d
+dimensions
+
+    Cov(T(t)/T_g, T(s)/T_g) = (2/d) (T∞/T_g)² e^(−2|t−s|),
+    Cov(l*²(t), l*²(s))     = 2d c(t, s)²,  c(t, s) = ½ [m(t) + m(s) − m(|t−s|)],
+
+with m(t) = t − 1 + e^(−t) the one-component reduced MSD (a Gaussian position process with
+stationary increments). An estimator linear in the samples (the plateau mean, the MSD at
+t*max, the least-squares slope D*) then has a variance per trajectory wᵀCw, and N
+independent trajectories divide it by N. Tracers of one md/edmd replica count as
+independent (K ≪ N gas particles).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import theory
+from .calibration import overhead, rate
+from .engines import engine_class
+from .errors import DomainError, SceneError
+from .scene import Scene, apply_overrides, from_dict
+from .theory._numerics import t_minus_one_plus_exp
+
+#: the scalars a target error can name → the observable that produces it
+TARGET_QUANTITIES = {"temperature_ratio_plateau": "temperature_ratio", "reduced_diffusion": "diffusion",
+                     "msd_final": "msd"}
+
+
+@dataclass
+class Projection:
+    """One point's projected cost and expected errors."""
+    wall_s: float
+    work: float                 # total, in `unit`
+    unit: str
+    rate: float                 # per running unit, per second
+    rate_source: str
+    trajectories: int
+    stderr: dict = field(default_factory=dict)      # scalar → expected standard error
+    relative: dict = field(default_factory=dict)    # scalar → expected relative error
+
+    def as_dict(self):
+        return {"projected_wall_s": self.wall_s, "work": self.work, "unit": self.unit, "rate": self.rate,
+                "rate_source": self.rate_source, "trajectories": self.trajectories,
+                "expected_stderr": dict(self.stderr), "expected_relative_error": dict(self.relative)}
+
+
+# --- variance per trajectory -------------------------------------------------------------
+
+def _msd_1d(t):
+    return t_minus_one_plus_exp(np.asarray(t, dtype=float))
+
+
+def _position_covariance(t, d):
+    """Cov(l*²(t_i), l*²(t_j)) for one trajectory, reduced units."""
+    ti, tj = np.meshgrid(t, t, indexing="ij")
+    c = 0.5 * (_msd_1d(ti) + _msd_1d(tj) - _msd_1d(np.abs(ti - tj)))
+    return 2 * d * c**2
+
+
+def variance_per_trajectory(p, t_star, d):
+    """Variance of each headline estimator for one trajectory (late window = t* ≥ t*max/2,
+    as analysis.observables.late_mask), and its value: {scalar: (value, variance)}."""
+    t = np.asarray(t_star, dtype=float)
+    late = t >= 0.5 * t.max()
+    ratio = float(theory.asymptotic_temperature_ratio(p))
+    out = {}
+    tl = t[late]
+    corr = np.exp(-2 * np.abs(tl[:, None] - tl[None, :]))
+    w = np.full(tl.size, 1.0 / tl.size)
+    out["temperature_ratio_plateau"] = (ratio, (2 / d) * ratio**2 * float(w @ corr @ w))
+    top = t[-1:]
+    out["msd_final"] = (d * float(_msd_1d(top[0])), float(_position_covariance(top, d)[0, 0]))
+    if tl.size >= 2:                # D* = slope of l*²/(2d) over the late window (least squares)
+        x = tl - tl.mean()
+        w = x / np.sum(x * x) / (2 * d)
+        out["reduced_diffusion"] = (0.5, float(w @ _position_covariance(tl, d) @ w))
+    return out
+
+
+def expected_errors(scene, p, trajectories):
+    """{scalar: (expected stderr, expected relative error)} for the observables the scene asks
+    for; empty where the reduced variables do not exist (ε ≥ 1, or no t* grid)."""
+    grid = scene.output_grid(p)["t_star"]
+    if grid is None:
+        return {}
+    try:
+        stats = variance_per_trajectory(p, grid, p.dimension)
+    except DomainError:
+        return {}
+    out = {}
+    for name, (value, var) in stats.items():
+        if TARGET_QUANTITIES[name] in scene.observe:
+            err = math.sqrt(var / trajectories)
+            out[name] = (err, err / abs(value))
+    return out
+
+
+# --- projection --------------------------------------------------------------------------
+
+def project(scene, p, rates=None) -> Projection | None:
+    """The point's projection, or None for an engine with no statistical work (theory)."""
+    cls = engine_class(scene.engine)
+    work = cls.work(scene, p)
+    if work is None:
+        return None
+    value, source = rate(work.rate_key, rates)
+    waves = math.ceil(work.units / max(1, min(work.parallel, work.units)))
+    wall = overhead(work.rate_key[0], rates) + waves * work.amount / value
+    n = work.units * work.trajectories_per_unit
+    errs = expected_errors(scene, p, n)
+    return Projection(wall_s=wall, work=work.amount * work.units, unit=work.unit, rate=value, rate_source=source,
+                      trajectories=n, stderr={k: e for k, (e, _) in errs.items()},
+                      relative={k: r for k, (_, r) in errs.items()})
+
+
+def project_scene(scene, rates=None):
+    """One projection per point (None entries for closed-form engines)."""
+    return [project(scene, p, rates) for p in scene.points()]
+
+
+# --- target error ------------------------------------------------------------------------
+
+def count_key(scene):
+    """(table, key, per-unit trajectories) that a target error sets."""
+    if scene.engine == "dsmc":
+        return "run", "trajectories", 1
+    if scene.engine in ("md", "edmd"):
+        return scene.engine, "replicas", scene.options["tracers"]
+    raise SceneError(f"run.target_error needs a statistical engine (dsmc, md, edmd); scene {scene.name!r} "
+                     f"runs engine {scene.engine!r}")
+
+
+def trajectories_for_target(scene, p, quantity, target):
+    """Trajectories at point p that bring the relative error of `quantity` down to `target`."""
+    grid = scene.output_grid(p)["t_star"]
+    if grid is None:
+        raise SceneError("run.target_error needs t* outputs (epsilon < 1 and run.t_star_max)")
+    value, var = variance_per_trajectory(p, grid, p.dimension)[quantity]
+    return max(2, math.ceil(var / (target * value) ** 2))
+
+
+def apply_target(scene: Scene) -> Scene:
+    """The scene with its trajectories (dsmc) or replicas (md, edmd) chosen by run.target_error:
+    the most any point needs."""
+    target = scene.run.get("target_error")
+    if target is None:
+        return scene
+    quantity = scene.run["target_quantity"]
+    if TARGET_QUANTITIES[quantity] not in scene.observe:
+        raise SceneError(f"run.target_quantity = {quantity!r} needs the observable "
+                         f"{TARGET_QUANTITIES[quantity]!r} in [observe] quantities")
+    table, key, per_unit = count_key(scene)
+    needed = max(trajectories_for_target(scene, p, quantity, target) for p in scene.points())
+    count = max(2, math.ceil(needed / per_unit)) if per_unit > 1 else needed
+    data = scene.to_dict()
+    data.pop("source", None)
+    data = apply_overrides(data, [f"{table}.{key}={count}"])
+    return from_dict(data, scene.source + f" with {table}.{key} = {count} from run.target_error = {target:g}")
+
+
+def target_reason(scene):
+    """The plan's words for a target error (None without one)."""
+    target = scene.run.get("target_error")
+    if target is None:
+        return None
+    table, key, _ = count_key(scene)
+    return (f"run.target_error = {target:g} (relative, {scene.run['target_quantity']}) -> "
+            f"{table}.{key} = {scene.run['trajectories'] if table == 'run' else scene.options[key]}")
+
+
+# --- reporting -----------------------------------------------------------------------------
+
+_LABELS = {"temperature_ratio_plateau": "T/T_g", "reduced_diffusion": "D*", "msd_final": "MSD(t*max)"}
+
+
+def cost_record(projections, actual_wall_s):
+    """results.json `cost`: projected against actual wall time."""
+    known = [pr for pr in projections if pr is not None]
+    total = sum(pr.wall_s for pr in known) if known else None
+    return {"projected_wall_s": total, "actual_wall_s": actual_wall_s,
+            "actual_over_projected": actual_wall_s / total if total else None,
+            "points": [None if pr is None else pr.as_dict() for pr in projections]}
+
+
+def _duration(seconds):
+    if seconds < 120:
+        return f"{seconds:.3g} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.3g} min"
+    return f"{seconds / 3600:.3g} h"
+
+
+def describe(projections):
+    """Lines for `granbrown show` and the top of `granbrown run`."""
+    known = [pr for pr in projections if pr is not None]
+    if not known:
+        return "cost: closed forms (no projected work)"
+    lines = [f"cost (rates: {known[0].rate_source}):"]
+    for i, pr in enumerate(projections):
+        if pr is None:
+            continue
+        errs = ", ".join(f"{_LABELS[k]} ±{pr.stderr[k]:.2g} ({100 * pr.relative[k]:.2g} %)" for k in pr.stderr)
+        lines.append(f"  point {i + 1}: {_duration(pr.wall_s)} projected ({pr.work:.3g} {pr.unit} at "
+                     f"{pr.rate:.3g}/s), {pr.trajectories} trajectories" + (f"; expected {errs}" if errs else ""))
+    lines.append(f"  total: {_duration(sum(pr.wall_s for pr in known))} projected on this machine")
+    return "\n".join(lines)

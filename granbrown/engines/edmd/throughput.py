@@ -1,0 +1,36 @@
+"""Collisions per second of one edmd gas on one core: what `granbrown calibrate` and
+scripts/bench_edmd.py time (a 2D gas at α_g = 0.99 in its HCS, with its exact rescalings)."""
+import time
+
+from ... import theory
+from ...parameters import Parameters
+from ...theory.hydrodynamics import number_density
+from . import kernel as K, replica as R
+
+
+def gas_setup(n, phi, cell_particles, d=2):
+    p = Parameters(d, 1.0, 1.0, 0.99, solid_fraction=phi)
+    nu = float(theory.fokker_planck.gas_collision_frequency(p, number_density(phi, d), 1.0))
+    return R.EDMDSetup(dimension=d, gas_particles=n, solid_fraction=phi, tracers=1, tracer_mass=1.0,
+                       tracer_diameter=1.0, alpha=1.0, alpha_g=0.99, collision_frequency=nu, hcs_clock=0.0,
+                       production_clock=1.0, out_clock=(0.0,), initial_ratio=1.0, collapse_time=1e-6,
+                       cell_particles=cell_particles, max_events=10**12), nu
+
+
+def throughput(n, phi, collisions, cell_particles, d=2):
+    """Time `collisions` collisions after a short warm-up; a dict of the figures."""
+    su, nu = gas_setup(n, phi, cell_particles, d)
+    start = time.perf_counter()
+    S, g, c, prm, ip = R.new_gas(su, 1)
+    setup_s = time.perf_counter() - start
+    R.advance_to(S, g, c, prm, ip, 2.0 / nu, su, "warm-up")                 # compiled, and relaxed a little
+    first, events = int(c[K.C_COLLISIONS]), int(c[K.C_EVENTS])
+    clock = g[K.G_CLOCK] + 2.0 * collisions / n / nu
+    start = time.perf_counter()
+    R.advance_to(S, g, c, prm, ip, clock, su, "measure")
+    wall = time.perf_counter() - start
+    done = int(c[K.C_COLLISIONS]) - first
+    return {"N": n, "phi": phi, "cell_particles": cell_particles, "cells_per_side": int(ip[K.I_M]),
+            "collisions": done, "wall_s": wall, "collisions_per_s": done / wall,
+            "events_per_collision": (int(c[K.C_EVENTS]) - events) / done,
+            "bytes_per_particle": sum(a.nbytes for a in S) / n, "setup_s": setup_s}
