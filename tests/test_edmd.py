@@ -274,3 +274,18 @@ def test_tracer_dumps_are_read_by_granbrown_analyze(tmp_path):
     assert res["trajectories"] == 3 and res["frames"] == 9 and res["dimension"] == 2
     assert res["series"]["temperature_ratio"][0] > 0 and np.all(np.isfinite(res["series"]["msd"]))
     assert pt.counters["trajectories"] == 6
+
+
+def test_resolved_flow_of_a_gas_in_equilibrium_is_its_sampling_noise(tmp_path):
+    """An elastic gas with elastic tracers is in equilibrium: its long-wavelength velocity modes
+    carry only the sampling noise the estimator subtracts, so the flow temperature is 0 and the
+    tracers' temperature relative to the flow is the lab-frame one, both within 4σ."""
+    data = scene_dict("edmd", {"dimension": 2, "mass_ratio": 0.05, "alpha": 1.0, "alpha_g": 1.0,
+                               "solid_fraction": 0.05}, run={"seed": 4, "t_star_max": 3.0, "samples": 12},
+                      options={"gas_particles": 400, "tracers": 4, "replicas": 8, "hcs_collisions": 5})
+    pt = run_points(data, tmp_path)[0]
+    flow, err = pt.scalar("flow_temperature_ratio_plateau")
+    assert abs(flow) <= Z * err, (flow, err)
+    lab, local = pt.series["temperature_ratio"], pt.series["temperature_ratio_local"]
+    spread = pt.series["temperature_ratio_local_stderr"]
+    assert np.all(np.abs(local - lab) <= Z * spread)

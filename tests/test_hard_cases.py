@@ -35,6 +35,7 @@ FINITE = {
     "dsmc one trajectory": ("dsmc", D3, dict(trajectories=1, t_star_max=5.0), None),
     "edmd one replica, one tracer": ("edmd", D2, dict(t_star_max=2.0), {**SMALL_GAS, "replicas": 1, "tracers": 1}),
     "edmd Delta = 1": ("edmd", {**D2, "mass_ratio": 1.0}, dict(t_star_max=2.0), SMALL_GAS),
+    "edmd elastic gas, inelastic tracers": ("edmd", {**D2, "alpha_g": 1.0}, dict(t_star_max=2.0), SMALL_GAS),
     "edmd collapse, TC model": ("edmd", {**D2, "alpha_g": 0.3, "solid_fraction": 0.4}, dict(t_star_max=2.0),
                                 dict(gas_particles=64, tracers=1, replicas=2, hcs_collisions=50)),
     "dsmc Delta = 1e-4": pytest.param("dsmc", {**D3, "mass_ratio": 1e-4}, dict(trajectories=20, s_max=0.5), None,

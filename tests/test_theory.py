@@ -300,3 +300,15 @@ def test_bad_parameters_name_themselves(kwargs, name):
         Parameters(**{**base, **kwargs})
     msg = str(info.value)
     assert msg.startswith(name) and "got" in msg and info.value.name == name
+
+
+def test_at_epsilon_of_an_elastic_gas_finds_the_gas_restitution_that_cools_it():
+    """An elastic gas cooled by its tracers alone: ε = 0 at any Δ, so the measured ε is given by
+    an α_g < 1 at the same Δ."""
+    p = Parameters(2, 0.02, 0.9, 1.0, solid_fraction=0.01)
+    q = theory.at_epsilon(p, 0.01)
+    assert q.mass_ratio == p.mass_ratio and q.alpha_g < 1
+    assert theory.epsilon(q) == pytest.approx(0.01, rel=1e-10)
+    assert theory.at_epsilon(p, 0.0) == p
+    with pytest.raises(DomainError, match="no gas restitution"):
+        theory.at_epsilon(p, 1e6)

@@ -7,6 +7,7 @@ temperature T_g explicitly. Reduced-unit results need ε < 1 and raise DomainErr
 import math
 
 import numpy as np
+from scipy.optimize import brentq
 
 from ..errors import DomainError, ParameterError
 from ..validation import positive
@@ -68,8 +69,17 @@ def _nonnegative_times(name, t):
 
 def at_epsilon(p, eps):
     """The same point with Δ rescaled so that ε takes the value given (e.g. the ε an MD run
-    measured from its own cooling rate, tracers and soft contacts included)."""
-    return p.replace(mass_ratio=p.mass_ratio * epsilon(p) / eps) if eps > 0 else p
+    measured from its own cooling rate, tracers and soft contacts included). An elastic gas
+    (ε = 0 at any Δ) cooled by its tracers alone gets the α_g < 1 that cools it as measured."""
+    if eps <= 0:
+        return p
+    base = epsilon(p)
+    if base > 0:
+        return p.replace(mass_ratio=p.mass_ratio * base / eps)
+    low = 1e-9
+    if epsilon(p.replace(alpha_g=low)) < eps:
+        raise DomainError(f"no gas restitution alpha_g in (0, 1) gives epsilon = {eps:.6g} at {p.to_dict()}")
+    return p.replace(alpha_g=brentq(lambda ag: epsilon(p.replace(alpha_g=ag)) - eps, low, 1.0, xtol=1e-15))
 
 
 def asymptotic_temperature_ratio(p):

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from analysis.dumps import Trajectory
+from analysis import observables as obs
+from analysis.dumps import Trajectory, per_atom_samples
+from analysis.ensemble import tracer_series
 from ... import theory
 from ...errors import GranbrownError, SceneError
 from ...progress import progress
@@ -73,6 +76,11 @@ class EDMDEngine(Engine):
         pp.on("finite_gas_momentum", f"total momentum 0 in a finite gas: each tracer carries {100 * share:.2g} % of "
                                      "the mass, which lowers its kinetic temperature by that fraction in equilibrium "
                                      "(momentum_share in the results)")
+        if p.dimension == 2 and "tracer_temperature" in pp:
+            pp.on("local_flow", "T/T_g also relative to the gas flow of the 4 longest-wavelength modes (HCS vortices), "
+                                "and the temperature riding that flow would add (flow_temperature_ratio)")
+        else:
+            pp.off("local_flow", "needs d = 2 and the tracer temperature")
         if o["dump"]:
             pp.on("tracer_dumps", "edmd.dump = true: tracer_dump.lammpstrj per replica (id type xu yu zu vx vy vz)")
         else:
@@ -159,6 +167,11 @@ class EDMDEngine(Engine):
         tg = np.mean([rec["gas_temperature"] for rec in records], axis=0)
         series, scalars, keep, trajectories = tracer_observables(p, pp, trajs, clock, tg, eps_measured, n,
                                                                  setup.tracer_mass, self.scene.options)
+        if "local_flow" in pp and all("local_flow" in rec for rec in records):
+            more, extra = _local_flow_observables(p, records, trajs, np.asarray(series["t_star"]), tg[keep], keep,
+                                                  setup.tracer_mass)
+            series.update(more)
+            scalars.update(extra)
         box = box_length(setup.gas_particles, setup.solid_fraction, setup.dimension)
         box_ratio = box / shear_instability_length(p, n) if p.dimension == 2 else 0.0    # (a 2D estimate)
         hcs_ok, reason, flow_max, density_max = hcs_verdict(records, box_ratio)
@@ -181,6 +194,34 @@ class EDMDEngine(Engine):
                            counters=counters, extra={"gas_history": gas, "setup": setup.as_dict()})
 
 
+def _local_flow_observables(p, records, trajs, t_star, tg, keep, mass):
+    """T/T_g relative to the resolved gas flow u (kernel._record: the 4 longest-wavelength modes
+    and their conjugates), and the temperature M⟨|u|²⟩/d a tracer riding that flow would add.
+    Both subtract the flow's sampling noise, 8·Σ|v_j|²/N_g² in ⟨|u|²⟩ (random phases)."""
+    d = p.dimension
+    local = [replace(t, velocities=t.velocities - rec["local_flow"]) for t, rec in zip(trajs, records)]
+    v2, _ = per_atom_samples(local, d)
+    modes = np.stack([rec["flow_modes"][keep] for rec in records])          # replicas x frames x (4 + noise)
+    noise = 2 * (modes.shape[-1] - 1) * modes[..., -1]
+    correction = mass * noise.mean(axis=0) / (d * tg)
+    series, scalars = tracer_series({"v2": v2[:, keep]}, np.ones(v2.shape[0]), d=d, mass=mass, gas_temperature=tg,
+                                    x=t_star)
+    out = {"temperature_ratio_local": (np.asarray(series["temperature_ratio"]) - correction).tolist(),
+           "temperature_ratio_local_stderr": series["temperature_ratio_stderr"]}
+    flow = mass * (2 * modes[..., :-1].sum(axis=-1) - noise) / (d * tg)     # replicas x frames
+    late = obs.late_mask(t_star)
+    per_replica = flow[:, late].mean(axis=1)
+    out["flow_temperature_ratio"] = flow.mean(axis=0).tolist()
+    out["flow_temperature_ratio_stderr"] = (flow.std(axis=0, ddof=1) / np.sqrt(flow.shape[0])).tolist() \
+        if flow.shape[0] > 1 else [None] * flow.shape[1]
+    plateau = scalars["temperature_ratio_plateau"] - float(np.mean(correction[late]))
+    return out, {"temperature_ratio_local_plateau": plateau,
+                 "temperature_ratio_local_plateau_stderr": scalars["temperature_ratio_plateau_stderr"],
+                 "flow_temperature_ratio_plateau": float(per_replica.mean()),
+                 "flow_temperature_ratio_plateau_stderr": float(per_replica.std(ddof=1) / np.sqrt(per_replica.size))
+                 if per_replica.size > 1 else None}
+
+
 def _cooling_rate(record):
     """ζ at T_g = 1 from ln T_g against the collision clock (d ln T_g/dC = −ζ(T_g=1)), over the
     production after its first tenth (the tracers' start)."""
@@ -190,6 +231,8 @@ def _cooling_rate(record):
 
 
 _ARRAYS = ("ids", "positions", "velocities", "gas_temperature", "history_clock", "history_log_temperature")
+#: arrays replicas saved before the flow was recorded lack (their runs report no local-flow series)
+_OPTIONAL = ("local_flow", "flow_modes")
 
 
 def _run_and_save(setup, seed, path, settings, resume):
@@ -198,8 +241,9 @@ def _run_and_save(setup, seed, path, settings, resume):
     if resume and Path(path).exists():
         return path
     rec = run_replica(setup, seed)
-    scalars = {k: v for k, v in rec.items() if k not in _ARRAYS}
-    return save_npz(path, fingerprint=settings, record=json.dumps(scalars), **{k: rec[k] for k in _ARRAYS})
+    scalars = {k: v for k, v in rec.items() if k not in _ARRAYS + _OPTIONAL}
+    return save_npz(path, fingerprint=settings, record=json.dumps(scalars),
+                    **{k: rec[k] for k in _ARRAYS + _OPTIONAL})
 
 
 def _load(path, settings):
@@ -208,6 +252,6 @@ def _load(path, settings):
             raise GranbrownError(f"{path} belongs to another scene or settings; remove it or run without --resume "
                                  "into another --out")
         rec = json.loads(str(data["record"]))
-        rec.update({k: data[k] for k in _ARRAYS})
+        rec.update({k: data[k] for k in _ARRAYS + _OPTIONAL if k in data})
     return rec
 

@@ -333,21 +333,65 @@ def _rescale(P, Q, key, t, g, c, prm, ip):
     c[C_RESCALES] += 1
 
 
+#: the gas's longest-wavelength flow modes (d = 2): k = 2π/L·(n_x, n_y), each with its conjugate
+FLOW_MODES = np.array([[1, 0], [0, 1], [1, 1], [1, -1]], np.int64)
+N_FLOW = FLOW_MODES.shape[0]
+
+
 @nb.njit(cache=True, error_model="numpy")
-def _record(P, I, t, ids, out_x, out_v, k, L, d):
+def _flow(P, I, t, L, modes):
+    """Fourier amplitudes û_k = (1/N_g) Σ_j v_j e^(−ik·x_j) of the gas velocity (d = 2), as
+    (mode, component, re/im), and the sampling-noise level Σ_j |v_j|²/N_g² of each |û_k|²."""
+    amp = np.zeros((modes.shape[0], 2, 2))
+    total, ng = 0.0, 0
+    for j in range(P.shape[0]):
+        if I[j, TRACER]:
+            continue
+        ng += 1
+        x = P[j, X] + P[j, V] * (t - P[j, TU])
+        y = P[j, X + 1] + P[j, V + 1] * (t - P[j, TU])
+        total += P[j, V] ** 2 + P[j, V + 1] ** 2
+        for m in range(modes.shape[0]):
+            phase = 2.0 * np.pi / L * (modes[m, 0] * x + modes[m, 1] * y)
+            c, s = math.cos(phase), math.sin(phase)
+            for q in range(2):
+                amp[m, q, 0] += P[j, V + q] * c
+                amp[m, q, 1] -= P[j, V + q] * s
+    return amp / ng, total / (ng * ng)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _record(P, I, t, ids, out_x, out_v, out_u, out_flow, k, L, d):
+    """The tracers' unwrapped positions and velocities at time t; in d = 2 also the resolved gas
+    flow u(x) = Σ_k 2 Re(û_k e^(ik·x)) at each tracer, and |û_k|² and its noise level."""
     for a in range(ids.shape[0]):
         i = ids[a]
         for q in range(d):
             out_x[k, a, q] = P[i, X + q] + P[i, V + q] * (t - P[i, TU]) + I[i, IMG + q] * L
             out_v[k, a, q] = P[i, V + q]
+    if d != 2:
+        return
+    amp, noise = _flow(P, I, t, L, FLOW_MODES)
+    for m in range(N_FLOW):
+        out_flow[k, m] = amp[m, 0, 0] ** 2 + amp[m, 0, 1] ** 2 + amp[m, 1, 0] ** 2 + amp[m, 1, 1] ** 2
+    out_flow[k, N_FLOW] = noise
+    for a in range(ids.shape[0]):
+        i = ids[a]
+        x = P[i, X] + P[i, V] * (t - P[i, TU])
+        y = P[i, X + 1] + P[i, V + 1] * (t - P[i, TU])
+        for m in range(N_FLOW):
+            phase = 2.0 * np.pi / L * (FLOW_MODES[m, 0] * x + FLOW_MODES[m, 1] * y)
+            c, s = math.cos(phase), math.sin(phase)
+            for q in range(2):
+                out_u[k, a, q] += 2.0 * (amp[m, q, 0] * c - amp[m, q, 1] * s)
 
 
 @nb.njit(cache=True, error_model="numpy")
 def run(P, Q, I, nxt, key, where, heap, head, nbr, layer, g, c, prm, ip, clock_end, out_clock, ids, out_x, out_v,
-        out_tg, hist_clock, hist_lnt):
+        out_u, out_flow, out_tg, hist_clock, hist_lnt):
     """Events until the collision clock reaches clock_end. Records the particles `ids` at the
-    clocks out_clock (positions unwrapped, velocities, T_g) and ln T_g (without the rescalings)
-    at hist_clock. Returns a status (OK, COLLAPSE, BUDGET, AT_REST)."""
+    clocks out_clock (positions unwrapped, velocities, the resolved gas flow, T_g) and ln T_g
+    (without the rescalings) at hist_clock. Returns a status (OK, COLLAPSE, BUDGET, AT_REST)."""
     d = ip[I_D]
     L = prm[P_L]
     t = g[G_TIME]
@@ -364,7 +408,7 @@ def run(P, Q, I, nxt, key, where, heap, head, nbr, layer, g, c, prm, ip, clock_e
         clock_at = g[G_CLOCK] + speed * (te - t) if te < INF else INF
         while c[C_OUT] < out_clock.shape[0] and out_clock[c[C_OUT]] <= clock_at:
             k = c[C_OUT]
-            _record(P, I, t + (out_clock[k] - g[G_CLOCK]) / speed, ids, out_x, out_v, k, L, d)
+            _record(P, I, t + (out_clock[k] - g[G_CLOCK]) / speed, ids, out_x, out_v, out_u, out_flow, k, L, d)
             out_tg[k] = temperature
             c[C_OUT] += 1
         while c[C_HIST] < hist_clock.shape[0] and hist_clock[c[C_HIST]] <= clock_at:

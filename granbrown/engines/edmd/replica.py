@@ -123,19 +123,24 @@ def new_gas(setup, seed):
     return S, g, np.zeros(K.N_C, np.int64), prm, ip
 
 
-def advance_to(S, g, c, prm, ip, clock_end, setup, stage, ids=None, out_clock=None, history=None):
+def advance_to(S, g, c, prm, ip, clock_end, setup, stage, ids=None, out_clock=None, history=None, flow=None):
     """Run until the clock reaches clock_end, recording `ids` at out_clock (and ln T_g at
-    history): returns (positions, velocities, T_g) at the outputs and the history."""
+    history): returns (positions, velocities, T_g) at the outputs and the history. A dict
+    `flow` receives the gas flow at the tracers and its mode energies (kernel._record)."""
     ids = np.zeros(0, np.int64) if ids is None else ids
     out_clock = np.zeros(0) if out_clock is None else np.asarray(out_clock, dtype=float)
     history = np.zeros(0) if history is None else history
     out_x = np.zeros((out_clock.size, ids.size, 3))
     out_v = np.zeros_like(out_x)
+    out_u = np.zeros_like(out_x)
+    out_flow = np.zeros((out_clock.size, K.N_FLOW + 1))
     out_tg = np.zeros(out_clock.size)
     lnt = np.zeros(history.size)
     c[K.C_OUT] = c[K.C_HIST] = 0
-    status = K.run(*S, g, c, prm, ip, clock_end, out_clock, ids, out_x, out_v, out_tg, history, lnt)
+    status = K.run(*S, g, c, prm, ip, clock_end, out_clock, ids, out_x, out_v, out_u, out_flow, out_tg, history, lnt)
     _check(status, g, c, setup, stage)
+    if flow is not None:                                # the resolved gas flow at the outputs
+        flow.update(local_flow=out_u, flow_modes=out_flow)
     return out_x, out_v, out_tg, lnt
 
 
@@ -202,8 +207,9 @@ def run_replica(setup: EDMDSetup, seed: int):
     ids = make_tracers(S, g, prm, ip, setup, seed)
     c0 = g[K.G_CLOCK]
     history = c0 + np.linspace(0.0, setup.production_clock, HISTORY_POINTS)
+    flow = {}
     out_x, out_v, out_tg, lnt = advance_to(S, g, c, prm, ip, c0 + setup.production_clock, setup, "production",
-                                           ids, c0 + np.asarray(setup.out_clock), history)
+                                           ids, c0 + np.asarray(setup.out_clock), history, flow)
     d = setup.dimension
     energy = 2 * _gas_energy(S, d) / prm[K.P_DOF]
     if not (np.all(np.isfinite(out_x)) and np.all(np.isfinite(out_v)) and math.isfinite(energy)):
@@ -213,6 +219,7 @@ def run_replica(setup: EDMDSetup, seed: int):
                                                 ("rescalings", K.C_RESCALES), ("events", K.C_EVENTS))}
     counters["hcs_collisions"] = int(hcs_counters[K.C_COLLISIONS])
     return {"seed": seed, "ids": ids, "positions": out_x[:, :, :d], "velocities": out_v[:, :, :d],
+            "local_flow": flow["local_flow"][:, :, :d], "flow_modes": flow["flow_modes"],
             "gas_temperature": out_tg, "history_clock": history - c0, "history_log_temperature": lnt,
             "counters": counters, "max_overlap": float(g[K.G_MAX_OVERLAP]), "gas_check": gas_state,
             "production_check": gas_check(S, g, prm, setup), "cells_per_side": int(ip[K.I_M]),
