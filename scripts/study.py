@@ -4,7 +4,8 @@ replicas and chunks are kept in --runs) and writes one Markdown page with its fi
 the CSV tables behind them.
 
     python scripts/study.py many-tracers --out docs/     # docs/many_tracers.md (issue 11 §4)
-    python scripts/study.py beyond --out docs/           # docs/beyond_boltzmann.md (issue 11 §3)
+    python scripts/study.py beyond --out docs/           # docs/beyond_boltzmann_data.md (issue 11 §3)
+    python scripts/study.py crossval --out docs/         # docs/crossval.md (issue 11 §6)
 """
 from __future__ import annotations
 
@@ -234,7 +235,7 @@ N_SWEEP = 3025
 
 def _beyond_point(runs, phi, n, alpha_g, trajectories, seed):
     """One edmd point of the Fig. 7 tracer; the row of the table."""
-    k = max(1, n // 300)                                  # tracers: K/N <= 0.33 %
+    k = max(1, n // 150)                                  # tracers: K/N <= 0.67 % (theory at the measured ε)
     replicas = max(2, math.ceil(trajectories / k))
     cells = 3.0 if phi < 0.02 else 1.0                    # the faster cell size (scripts/bench_edmd.py)
     tag = f"phi{phi:g}_n{n}_ag{alpha_g:g}"
@@ -331,7 +332,51 @@ def beyond(args):
     fig.tight_layout()
     fig.savefig(out / "beyond_box.png", dpi=130)
     plt.close(fig)
-    print(f"wrote {out / 'beyond_boltzmann.csv'}, {out / 'beyond_density.png'}, {out / 'beyond_box.png'}")
+    head = ("| φ | N | α_g | L/L_c | trajectories | ε measured | T∞/T_g ÷ theory | relative to local flow | "
+            "flow T/T_g | D* ÷ theory | MSD(10) ÷ Eq. (2.26) | backflow_estimate shift |")
+    lines = ["# Beyond Boltzmann–Lorentz: the measurements", "",
+             "Regenerate: `python scripts/study.py beyond --out docs/` (edmd, the Fig. 7 tracer; the write-up is "
+             "[beyond_boltzmann.md](beyond_boltzmann.md)). Errors are one standard error.", "", head,
+             "|" + "---|" * (head.count("|") - 1)]
+    for r in rows:
+        f = lambda key, ref: f"{r[key] / r[ref]:.3f} ± {r[key + '_stderr'] / r[ref]:.3f}"  # noqa: E731
+        lines.append(f"| {r['phi']:g} | {r['N']} | {r['alpha_g']:g} | {r['box_over_shear_length']:.2f} | "
+                     f"{r['trajectories']} | {r['epsilon_measured']:.4f} | {f('T', 'T_theory')} | "
+                     f"{f('T_local', 'T_theory')} | {r['T_flow']:.3f} ± {r['T_flow_stderr']:.3f} | {f('D', 'D_theory')} | "
+                     f"{f('msd10', 'msd10_theory')} | {r['backflow_shift_estimate']:+.3f} |")
+    lines += ["", "![density](beyond_density.png)", "", "![box size](beyond_box.png)", "",
+              "Data: [beyond_boltzmann.csv](beyond_boltzmann.csv)."]
+    (out / "beyond_boltzmann_data.md").write_text("\n".join(lines) + "\n")
+    print(f"wrote {out / 'beyond_boltzmann.csv'}, {out / 'beyond_boltzmann_data.md'}, {out / 'beyond_density.png'}, "
+          f"{out / 'beyond_box.png'}")
+
+
+# --- cross-validation report -------------------------------------------------------------
+
+def crossval_report(args):
+    from granbrown import crossval
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows, lines = [], ["# Cross-validation: every engine against the others and the theory", "",
+                       "Regenerate: `python scripts/study.py crossval --out docs/` (the fast subset runs in CI as "
+                       "`pytest -m crossval`). Verdicts: *agrees* within 4 standard errors; *beyond the reference* "
+                       "when the difference is a stated physical effect the reference leaves out (with its size); "
+                       "*DISAGREES* otherwise (a bug until explained). Errors are one standard error.", "",
+                       "| comparison | quantity | measured | reference | deviation | verdict |", "|---|---|---|---|---|---|"]
+    for name, (function, _) in crossval.COMPARISONS.items():
+        print(f"running {name} ...", flush=True)
+        for c in function():
+            ref = f"{c.reference:.5g}" + (f" ± {c.reference_error:.2g}" if c.reference_error else "")
+            lines.append(f"| {c.comparison} | {c.quantity} | {c.value:.5g} ± {c.error:.2g} | {c.reference_name}: {ref} | "
+                         f"{c.deviation:+.1f}σ | {c.verdict} |")
+            rows.append({"comparison": c.comparison, "quantity": c.quantity, "value": c.value, "error": c.error,
+                         "reference_name": c.reference_name, "reference": c.reference,
+                         "reference_error": c.reference_error, "deviation_sigma": c.deviation, "verdict": c.verdict})
+            print(lines[-1], flush=True)
+    lines += ["", "Data: [crossval.csv](crossval.csv)."]
+    write_rows(rows, out / "crossval.csv")
+    (out / "crossval.md").write_text("\n".join(lines) + "\n")
+    print(f"wrote {out / 'crossval.md'}")
 
 
 def main():
@@ -340,12 +385,13 @@ def main():
     mt = sub.add_parser("many-tracers", help="the paper's MD with 10^5 trajectories (docs/many_tracers.md)")
     mt.add_argument("--gas-replicas", type=int, default=6)
     be = sub.add_parser("beyond", help="density and box-size law of the Fig. 7 tracer (docs/beyond_boltzmann.md)")
-    be.add_argument("--trajectories", type=int, default=400, help="per point (default 400)")
-    for s in (mt, be):
+    be.add_argument("--trajectories", type=int, default=300, help="per point (default 300)")
+    cv = sub.add_parser("crossval", help="every comparison with its deviation and verdict (docs/crossval.md)")
+    for s in (mt, be, cv):
         s.add_argument("--out", default="docs")
         s.add_argument("--runs", default="runs/study", help="where the runs are kept (resumable)")
     args = ap.parse_args()
-    {"many-tracers": many_tracers, "beyond": beyond}[args.study](args)
+    {"many-tracers": many_tracers, "beyond": beyond, "crossval": crossval_report}[args.study](args)
 
 
 if __name__ == "__main__":
