@@ -60,6 +60,10 @@ CLEAR_ERRORS = {
     "md under-resolved contacts": pytest.param("md", {**D2, "solid_fraction": 0.05}, dict(t_star_max=1.0),
                                                {"steps_per_contact": 2.0}, "steps_per_contact",
                                                marks=requires_lammps),
+    "md real-time cooling, T_g -> 0": ("md", {**D2, "alpha_g": 0.5, "solid_fraction": 0.05}, dict(t_star_max=10.0),
+                                       dict(rescale=False), "T_g -> 0"),
+    "md real-time cooling beyond float64": ("md", {**D2, "alpha_g": 0.5, "alpha": 0.99, "solid_fraction": 0.05},
+                                            dict(t_star_max=1e4), dict(rescale=False), "overflows float64"),
     "md in 3D": pytest.param("md", {**D3, "solid_fraction": 0.05}, dict(t_star_max=1.0), None, "2D disks",
                              marks=requires_lammps),
 }

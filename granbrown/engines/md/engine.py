@@ -8,7 +8,7 @@ import numpy as np
 from analysis import observables as obs
 from analysis.dumps import read_dump, read_thermo
 from ... import theory
-from ...errors import MDError, ParameterError, SceneError
+from ...errors import DomainError, MDError, ParameterError, SceneError
 from ...progress import progress
 from ...theory.hydrodynamics import number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
@@ -41,6 +41,7 @@ class MDEngine(Engine):
         "rescale_every": (500, is_integer(1)),
         "thermo_every": (500, is_integer(1)),
         "ranks_per_replica": (1, is_integer(1)),    # under mpiexec: ranks that run one replica together
+        "max_steps": (1_000_000_000, is_integer(1)),  # per replica: a run longer than this is refused
     }
 
     @classmethod
@@ -64,6 +65,17 @@ class MDEngine(Engine):
             raise SceneError(f"md.thermo_every = {o['thermo_every']} must be a multiple of md.rescale_every = "
                              f"{o['rescale_every']} (the rescaling energy is recorded on those steps)")
         validate_tracers("md", o)
+        dt = fidelity.contact_time(o["max_overlap"], o["approach_speed"]) / o["steps_per_contact"]
+        for p in scene.points():
+            try:
+                hcs, production, _ = cls.step_counts(scene, p, dt)
+            except DomainError as err:          # real-time cooling whose time overflows float64
+                raise SceneError(f"md.rescale = false: {err}; set md.rescale = true (the rescaled HCS)") from None
+            if hcs + production > o["max_steps"]:
+                why = ("with md.rescale = false the gas cools in real time and T_g -> 0 stretches the run; set "
+                       "md.rescale = true" if not o["rescale"] else "lower run.t_star_max or md.steps_per_contact")
+                raise SceneError(f"md needs {hcs + production:.3g} time steps per replica at {p.to_dict()}, above "
+                                 f"md.max_steps = {o['max_steps']:.3g}: {why}")
 
     @classmethod
     def amend_plan(cls, scene, p, pp):
