@@ -98,8 +98,10 @@ class EDMDEngine(Engine):
         the tracers' (a tracer meets the gas at relative speed (1 + ΔT/T_g)^½ v_g, not √2 v_g)."""
         o = scene.options
         su = cls.setup_for(scene, p)
-        gas = 0.5 * o["gas_particles"] * su.collision_frequency * (su.hcs_clock + su.production_clock)
-        tracer = o["tracers"] * su.collision_frequency * su.production_clock * (
+        n, k = o["gas_particles"], o["tracers"]
+        share = (n - k) / n                     # in production, a disk's partners are gas with this chance
+        gas = 0.5 * n * su.collision_frequency * (su.hcs_clock + share * (n - k) / n * su.production_clock)
+        tracer = k * share * su.collision_frequency * su.production_clock * (
             0.5 * (1 + p.size_ratio)) ** (p.dimension - 1) * np.sqrt((1 + p.mass_ratio * su.initial_ratio) / 2)
         return Work(amount=gas + tracer, unit="collisions", units=o["replicas"], trajectories_per_unit=o["tracers"],
                     parallel=replicas_at_once(o["workers"]),
