@@ -102,8 +102,7 @@ def edmd_against_dsmc(gas_particles=400, tracers=2, replicas=60):
     """Exact hard disks at the paper's Fig. 7 point (a small gas) against the DSMC of it."""
     share = tracers * 50 / (gas_particles - tracers + tracers * 50)
     md = run_quietly(_scene("edmd", {**FIG7, "solid_fraction": 1.0383e-3}, {"seed": 34, "t_star_max": 10.0},
-                            {"gas_particles": gas_particles, "tracers": tracers, "replicas": replicas,
-                             "cell_particles": 3.0}, observe=("temperature_ratio", "msd"))).points[0]
+                            {"gas_particles": gas_particles, "tracers": tracers, "replicas": replicas}, observe=("temperature_ratio", "msd"))).points[0]
     eps = md.scalars["epsilon_measured"]
     dsmc_p = theory.at_epsilon(_params(md), eps)
     ref = run_quietly(_scene("dsmc", {**FIG7, "mass_ratio": dsmc_p.mass_ratio},
@@ -123,7 +122,7 @@ def edmd_against_dsmc(gas_particles=400, tracers=2, replicas=60):
 def edmd_dense_against_theory(solid_fraction=0.1, replicas=20, tracers=10):
     """At φ = 0.1 the Boltzmann–Lorentz picture is expected to fail (docs/beyond_boltzmann.md)."""
     pt = run_quietly(_scene("edmd", {**FIG7, "solid_fraction": solid_fraction}, {"seed": 36, "t_star_max": 10.0},
-                            {"gas_particles": 3025, "tracers": tracers, "replicas": replicas, "cell_particles": 1.0},
+                            {"gas_particles": 3025, "tracers": tracers, "replicas": replicas},
                             observe=("temperature_ratio", "msd"))).points[0]
     name = f"edmd at φ = {solid_fraction:g} (3025 disks, {tracers * replicas} trajectories) against theory at the measured ε"
     T, dT = pt.scalar("temperature_ratio_plateau")

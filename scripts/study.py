@@ -237,12 +237,11 @@ def _beyond_point(runs, phi, n, alpha_g, trajectories, seed):
     """One edmd point of the Fig. 7 tracer; the row of the table."""
     k = max(1, n // 150)                                  # tracers: K/N <= 0.67 % (theory at the measured ε)
     replicas = max(2, math.ceil(trajectories / k))
-    cells = 3.0 if phi < 0.02 else 1.0                    # the faster cell size (scripts/bench_edmd.py)
     tag = f"phi{phi:g}_n{n}_ag{alpha_g:g}"
     res = granbrown.run_scene("fig7", out=Path(runs) / "beyond" / tag, resume=True, progress=False, report=False,
                               overrides=["system.alpha=0.9", f"system.alpha_g={alpha_g}", f"system.solid_fraction={phi}",
                                          f"edmd.gas_particles={n}", f"edmd.tracers={k}", f"edmd.replicas={replicas}",
-                                         f"edmd.cell_particles={cells}", f"run.seed={seed}",
+                                         f"run.seed={seed}",
                                          'observe.quantities=["temperature_ratio", "msd", "diffusion"]'])
     pt = res.points[0]
     p = Parameters(**pt.parameters)

@@ -12,7 +12,7 @@ from analysis import observables as obs
 from analysis.dumps import Trajectory, per_atom_samples
 from analysis.ensemble import tracer_series
 from ... import theory
-from ...errors import GranbrownError, SceneError
+from ...errors import GranbrownError, ParameterError, SceneError
 from ...progress import progress
 from ...theory.hydrodynamics import box_length, number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
@@ -26,6 +26,27 @@ from .replica import EDMDSetup, run_replica
 
 #: a replica's event budget per expected collision of each disk (a run needs about 3-15)
 EVENTS_PER_COLLISION_BUDGET = 100
+#: gas particles per cell that make the fewest seconds per collision (scripts/bench_edmd.py, N = 3025):
+#: larger cells below DILUTE_CELLS_BELOW, where cell crossings outnumber collisions
+DILUTE_CELLS, DENSE_CELLS, DILUTE_CELLS_BELOW = 3.0, 1.0, 0.02
+
+
+def _auto_or_positive(name, value):
+    if value == "auto":
+        return value
+    try:
+        return is_positive(name, value)
+    except ParameterError:
+        raise ParameterError(name, "'auto' or a number > 0", value) from None
+
+
+def cells_for(options, solid_fraction):
+    """The cell size in gas particles per cell: the scene's, or by density for "auto"."""
+    if options["cell_particles"] != "auto":
+        return options["cell_particles"]
+    return DILUTE_CELLS if solid_fraction < DILUTE_CELLS_BELOW else DENSE_CELLS
+
+
 #: most solid fraction a random insertion reaches reliably (d = 2; 3D: 0.3)
 MAX_SOLID_FRACTION = {2: 0.5, 3: 0.3}
 
@@ -37,7 +58,7 @@ class EDMDEngine(Engine):
     option_schema = {
         **GAS_OPTIONS,
         "collapse_time": (1e-6, is_in(0.0, 1.0)),        # TC model t_c, in mean free times (0: off)
-        "cell_particles": (1.0, is_positive),            # gas particles per cell: sets the cell side
+        "cell_particles": ("auto", _auto_or_positive),   # gas particles per cell: sets the cell side
         "max_events_per_collision": (EVENTS_PER_COLLISION_BUDGET, is_integer(2)),
         "dump": (False, is_boolean),                     # tracer dumps in LAMMPS text format
     }
@@ -76,6 +97,10 @@ class EDMDEngine(Engine):
         pp.on("finite_gas_momentum", f"total momentum 0 in a finite gas: each tracer carries {100 * share:.2g} % of "
                                      "the mass, which lowers its kinetic temperature by that fraction in equilibrium "
                                      "(momentum_share in the results)")
+        cells = cells_for(o, p.solid_fraction)
+        pp.on("cell_grid", f"about {cells:g} gas particles per cell"
+                           + (f" (auto: the faster size {'below' if cells == DILUTE_CELLS else 'from'} phi = "
+                              f"{DILUTE_CELLS_BELOW:g})" if o["cell_particles"] == "auto" else ""))
         if p.dimension == 2 and "tracer_temperature" in pp:
             pp.on("local_flow", "T/T_g also relative to the gas flow of the 4 longest-wavelength modes (HCS vortices), "
                                 "and the temperature riding that flow would add (flow_temperature_ratio)")
@@ -105,7 +130,7 @@ class EDMDEngine(Engine):
             0.5 * (1 + p.size_ratio)) ** (p.dimension - 1) * np.sqrt((1 + p.mass_ratio * su.initial_ratio) / 2)
         return Work(amount=gas + tracer, unit="collisions", units=o["replicas"], trajectories_per_unit=o["tracers"],
                     parallel=replicas_at_once(o["workers"]),
-                    rate_key=("edmd", p.dimension, p.solid_fraction, o["gas_particles"], o["cell_particles"]))
+                    rate_key=("edmd", p.dimension, p.solid_fraction, o["gas_particles"], cells_for(o, p.solid_fraction)))
 
     # --- one point ---------------------------------------------------------------------
 
@@ -130,7 +155,7 @@ class EDMDEngine(Engine):
             alpha_g=p.alpha_g, collision_frequency=nu, hcs_clock=o["hcs_collisions"] / nu,
             production_clock=production, out_clock=tuple(clocks.tolist()),
             initial_ratio=run["initial_temperature_ratio"], collapse_time=o["collapse_time"],
-            cell_particles=o["cell_particles"],
+            cell_particles=cells_for(o, p.solid_fraction),
             max_events=int(o["max_events_per_collision"] * max(per_particle, 1.0) * o["gas_particles"]))
 
     def _folder(self, index):
