@@ -17,6 +17,8 @@ from datetime import datetime, timezone
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
+
 from .errors import GranbrownError
 
 ENV_FILE = "GRANBROWN_CALIBRATION"
@@ -24,6 +26,8 @@ ENV_FILE = "GRANBROWN_CALIBRATION"
 EDMD_PHI = (0.001, 0.01, 0.1)
 EDMD_CELLS = (1.0, 3.0)
 EDMD_N, EDMD_LARGE_N = 3025, 30250
+#: md calibration: solid fractions of a 3025-disk LAMMPS gas
+MD_PHI = (0.001, 0.05)
 
 
 def cache_path() -> Path:
@@ -48,23 +52,27 @@ def load() -> tuple[dict, str]:
     return shipped(), "shipped defaults"
 
 
-def _edmd_rate(table, d, phi, n, cells):
-    """Interpolate log(rate) linearly in log φ at the nearest calibrated cell size, then scale
-    by (N/3025)^−β with β from the larger-N entry (the cache cost of a bigger gas)."""
-    rows = [r for r in table["grid"] if r["dimension"] == d] or table["grid"]
-    near = min({r["cell_particles"] for r in rows}, key=lambda c: abs(math.log(c / cells)))
-    rows = sorted((r for r in rows if r["cell_particles"] == near), key=lambda r: r["phi"])
+def _in_log_phi(rows, phi, key):
+    """log(rate) linear in log φ between the calibrated solid fractions (constant beyond)."""
+    rows = sorted(rows, key=lambda r: r["phi"])
     x = math.log(phi)
     xs = [math.log(r["phi"]) for r in rows]
-    ys = [math.log(r["collisions_per_s"]) for r in rows]
+    ys = [math.log(r[key]) for r in rows]
     if x <= xs[0]:
-        y = ys[0]
-    elif x >= xs[-1]:
-        y = ys[-1]
-    else:
-        k = next(i for i in range(1, len(xs)) if x <= xs[i])
-        y = ys[k - 1] + (ys[k] - ys[k - 1]) * (x - xs[k - 1]) / (xs[k] - xs[k - 1])
-    return math.exp(y) * (n / table["reference_N"]) ** (-table["size_exponent"])
+        return math.exp(ys[0])
+    if x >= xs[-1]:
+        return math.exp(ys[-1])
+    k = next(i for i in range(1, len(xs)) if x <= xs[i])
+    return math.exp(ys[k - 1] + (ys[k] - ys[k - 1]) * (x - xs[k - 1]) / (xs[k] - xs[k - 1]))
+
+
+def _edmd_rate(table, d, phi, n, cells):
+    """In log φ at the nearest calibrated cell size, then scaled by (N/3025)^−β with β from
+    the larger-N entry (the cache cost of a bigger gas)."""
+    rows = [r for r in table["grid"] if r["dimension"] == d] or table["grid"]
+    near = min({r["cell_particles"] for r in rows}, key=lambda c: abs(math.log(c / cells)))
+    value = _in_log_phi([r for r in rows if r["cell_particles"] == near], phi, "collisions_per_s")
+    return value * (n / table["reference_N"]) ** (-table["size_exponent"])
 
 
 def overhead(engine, rates=None):
@@ -80,7 +88,8 @@ def rate(key, rates=None):
     else:
         source = "given"
     engine = key[0]
-    if engine not in rates:
+    needed = {"dsmc": "collisions_per_s", "edmd": "grid", "md": "grid"}.get(engine)
+    if needed not in rates.get(engine, {}):     # not calibrated here, or by an older granbrown
         rates, source = shipped(), "shipped defaults"
     if engine == "dsmc":
         name = "collisions_per_s" if key[1] == "exact" else "steps_per_s"
@@ -88,8 +97,8 @@ def rate(key, rates=None):
     if engine == "edmd":
         _, d, phi, n, cells = key
         return _edmd_rate(rates["edmd"], d, phi, n, cells), source
-    if engine == "md":
-        return rates["md"]["atom_steps_per_s"], source
+    if engine == "md":          # a dilute LAMMPS box is mostly empty bins: the rate depends on φ
+        return _in_log_phi(rates["md"]["grid"], key[1], "atom_steps_per_s"), source
     raise GranbrownError(f"no cost rate for engine {engine!r}")
 
 
@@ -131,11 +140,15 @@ def _md(quick):
     from .api import run_quietly
     if importlib.util.find_spec("lammps") is None:
         return None
-    res = run_quietly("fig7-md", ["md.gas_particles=400", "md.replicas=1", "md.workers=1", "system.alpha=0.9",
-                                  f"run.t_star_max={0.05 if quick else 0.3}", "md.hcs_collisions=1",
-                                  "run.samples=4"])
-    c = res.points[0].counters
-    return {"atom_steps_per_s": c["atom_steps_per_s"], "overhead_s": max(0.0, res.wall_time - c["wall_s"])}
+    grid, overheads = [], []
+    for phi in MD_PHI:
+        res = run_quietly("fig7-md", ["md.gas_particles=3025", "md.replicas=1", "md.workers=1", "system.alpha=0.9",
+                                      f"system.solid_fraction={phi}", f"run.t_star_max={0.005 if quick else 0.02}",
+                                      "md.hcs_collisions=0.2", "run.samples=4"])
+        c = res.points[0].counters
+        grid.append({"phi": phi, "N": 3025, "atom_steps_per_s": c["atom_steps_per_s"]})
+        overheads.append(max(0.0, res.wall_time - c["wall_s"]))
+    return {"grid": grid, "overhead_s": float(np.median(overheads))}
 
 
 def measure(engines=("dsmc", "edmd", "md"), quick=False, say=print) -> dict:
@@ -150,7 +163,7 @@ def measure(engines=("dsmc", "edmd", "md"), quick=False, say=print) -> dict:
             say(f"{engine}: skipped (not available here); the shipped rate stays")
             continue
         out[engine] = value
-        say(f"{engine}: {json.dumps({k: v for k, v in value.items() if k != 'grid'})} "
+        say(f"{engine}: {json.dumps(value)} "
             f"({time.perf_counter() - start:.1f} s)")
     return out
 

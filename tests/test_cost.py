@@ -107,7 +107,7 @@ def test_a_calibration_in_the_cache_replaces_the_shipped_rates(tmp_path, monkeyp
     value, source = calibration.rate(("dsmc", "exact"))
     assert value == rates["dsmc"]["collisions_per_s"] and source == str(path)
     # engines it did not measure fall back to the shipped defaults
-    assert calibration.rate(("md",))[1] == "shipped defaults"
+    assert calibration.rate(("md", 0.05))[1] == "shipped defaults"
     capsys.readouterr()
     assert main(["show", "default"]) == 0
     assert str(path) in capsys.readouterr().out

@@ -118,7 +118,7 @@ class MDEngine(Engine):
         atoms = o["gas_particles"]
         return Work(amount=atoms * (hcs + production), unit="atom-steps", units=o["replicas"],
                     trajectories_per_unit=o["tracers"], parallel=replicas_at_once(o["workers"]),
-                    rate_key=("md",))
+                    rate_key=("md", p.solid_fraction))
 
     def run_point(self, index, p, pp):
         o, run = self.scene.options, self.scene.run
