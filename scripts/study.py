@@ -90,9 +90,10 @@ def _encounters(folder, L, contact=1.0):
     return found, expected
 
 
-def _epsilon_spread(folder, p):
-    """Mean and standard error of ε over the replicas' own cooling rates."""
-    n = theory.hydrodynamics.number_density(p.solid_fraction)
+def _epsilon_spread(folder, p, tracers):
+    """Mean and standard error of ε over the replicas' own cooling rates (the tracers' friction
+    at the gas density, engines/gas_tracers.tracer_gas_density)."""
+    n = theory.hydrodynamics.number_density(p.solid_fraction) * (3025 - tracers) / 3025
     rates = []
     for path in sorted(Path(folder).glob("replica_*.npz")):
         with np.load(path) as f:
@@ -121,18 +122,21 @@ def many_tracers(args):
     pt = prod.points[0]
     folder = runs / "many_tracers" / "edmd_point_00"
     p = Parameters(**pt.parameters)
-    eps_m, eps_err = _epsilon_spread(folder, p)
+    eps_m, eps_err = _epsilon_spread(folder, p, MANY_TRACERS)
     pm = theory.at_epsilon(PAPER, pt.scalar("epsilon_measured")[0])
     # 3. DSMC at the measured ε (Δ rescaled by at_epsilon), 10^5 trajectories
-    dsmc = granbrown.run_scene("fig7-dsmc", out=runs / "many_tracers_dsmc", resume=True, progress=False, report=False,
-                               overrides=["system.alpha=0.9", f"system.mass_ratio={pm.mass_ratio!r}"]).points[0]
+    t = pt.series["t_star"]             # DSMC on the same t* grid (log spaced, as the edmd outputs)
+    dsmc = granbrown.run_scene("fig7-dsmc", out=runs / f"many_tracers_dsmc_{pm.mass_ratio:.6f}", resume=True, progress=False, report=False,
+                               overrides=["system.alpha=0.9", f"system.mass_ratio={float(pm.mass_ratio)!r}",
+                                          f"run.t_star_max={float(t[-1])!r}", f"run.t_star_min={float(t[0])!r}",
+                                          f"run.samples={t.size}"]).points[0]
+    assert np.allclose(dsmc.series["t_star"], t, rtol=1e-9), "the DSMC grid must be the edmd one"
     # 4. the gas: fourth moment with 150 tracers against 1, and tracer-tracer encounters
     a_many = _gas_fourth_moment(MANY_TRACERS, COMPENSATED_ALPHA_G, args.gas_replicas)
     a_one = _gas_fourth_moment(1, 0.99, args.gas_replicas)
     L = theory.hydrodynamics.box_length(3025, PAPER.solid_fraction)
     found, expected = _encounters(folder, L)
 
-    t = pt.series["t_star"]
     T, dT = pt.series["temperature_ratio"], pt.series["temperature_ratio_stderr"]
     msd, dmsd = pt.series["msd_reduced"], pt.series["msd_reduced_stderr"]
     share = pt.scalars["momentum_share"]
@@ -191,9 +195,13 @@ def many_tracers(args):
         f"{plain_eps:.4f}, against {paper_eps:.4f} for the paper's gas ({100 * (plain_eps / paper_eps - 1):+.1f} %). "
         f"So the tracers-per-gas lever changes the point unless the gas is compensated.",
         f"- **Compensation.** With {MANY_TRACERS} tracers (5 %) the gas restitution is raised to α_g = "
-        f"{COMPENSATED_ALPHA_G} so that the whole system cools at the paper's rate: measured ε = {eps_m:.5f} ± "
-        f"{eps_err:.5f} ({100 * (eps_m / paper_eps - 1):+.2f} % from the paper's). The tracer sees a gas cooling at "
-        "the paper's rate; the gas's own a₂ changes from 0.99's to this α_g's, both below 10⁻³.",
+        f"{COMPENSATED_ALPHA_G} to bring the cooling back towards the paper's: measured ε = {eps_m:.5f} ± "
+        f"{eps_err:.5f} ({100 * (eps_m / paper_eps - 1):+.2f} % from the paper's {paper_eps:.5f}). Every comparison "
+        "below is at the measured ε (theory and DSMC alike). The gas's own a₂ changes from 0.99's to this α_g's, "
+        "both below 10⁻³.",
+        f"- **Gas density.** The tracers collide with the N − K = {3025 - MANY_TRACERS} gas disks only, so their "
+        f"friction, ε, t* and κ are those of the gas density n(N − K)/N ({100 * MANY_TRACERS / 3025:.1f} % below the "
+        "box's).",
         f"- **Velocity distribution.** The gas's reduced fourth moment at t* = 10 is {a_many[0]:.4f} ± {a_many[1]:.4f} "
         f"with {MANY_TRACERS} tracers and {a_one[0]:.4f} ± {a_one[1]:.4f} with one ({args.gas_replicas} replicas "
         "each); a Gaussian has 1.",
@@ -208,13 +216,14 @@ def many_tracers(args):
         "",
         "| quantity | edmd | edmd / (1 − M/M_tot) | DSMC | finite-Δ Sonine | FP |",
         "|---|---|---|---|---|---|",
-        f"| T∞/T_g (plateau, t* ≥ 5) | {scal[0]:.4f} ± {scal[1]:.4f} | {scal[0] / (1 - share):.4f} | "
+        f"| T∞/T_g (plateau, t* ≥ t*max/2) | {scal[0]:.4f} ± {scal[1]:.4f} | {scal[0] / (1 - share):.4f} | "
         f"{dscal[0]:.4f} ± {dscal[1]:.4f} | {son:.4f} | {pt.theory['temperature_ratio_fp']:.4f} |",
-        f"| MSD(t* = 10) | {msd[last]:.3f} ± {dmsd[last]:.3f} | | {dsmc.series['msd_reduced'][last]:.3f} ± "
+        f"| MSD(t* = {t[last]:.2f}) | {msd[last]:.3f} ± {dmsd[last]:.3f} | | {dsmc.series['msd_reduced'][last]:.3f} ± "
         f"{dsmc.series['msd_reduced_stderr'][last]:.3f} | | Eq. (2.26) {eq226[last]:.3f} |",
         "",
         f"Deviations: T∞/T_g edmd − DSMC = {(scal[0] - dscal[0]) / math.hypot(scal[1], dscal[1]):+.1f}σ "
-        f"(with the momentum share: {(scal[0] / (1 - share) - dscal[0]) / math.hypot(scal[1], dscal[1]):+.1f}σ); "
+        f"(with the momentum share: {(scal[0] / (1 - share) - dscal[0]) / math.hypot(scal[1], dscal[1]):+.1f}σ), "
+        f"edmd − finite-Δ Sonine = {(scal[0] - son) / scal[1]:+.1f}σ; "
         f"MSD edmd − DSMC = {(msd[last] - dsmc.series['msd_reduced'][last]) / math.hypot(dmsd[last], dsmc.series['msd_reduced_stderr'][last]):+.1f}σ.",
         "",
         "![Figs. 7 and 8 at 10⁵ trajectories](many_tracers.png)",

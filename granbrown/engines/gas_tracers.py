@@ -11,7 +11,7 @@ from analysis.dumps import per_atom_samples
 from analysis.ensemble import tracer_series
 from .. import theory
 from ..errors import SceneError
-from ..theory.hydrodynamics import backflow_estimate
+from ..theory.hydrodynamics import backflow_estimate, number_density
 from ..validation import is_integer, is_positive
 
 @dataclass(frozen=True)
@@ -48,6 +48,14 @@ HCS_LIMIT = 3.0
 
 #: seeds: replica r of point i in a scene with run.seed = s
 SEED_PER_SCENE, SEED_PER_POINT = 100003, 1000
+
+
+def tracer_gas_density(p, options):
+    """Number density of the gas the tracers collide with: K of the N disks that fill the box at
+    the scene's solid fraction become tracers, and tracers pass through each other. The
+    tracers' friction γ_e, hence ε, t* and κ, scale with it (5 % at K/N = 5 %)."""
+    n, k = options["gas_particles"], options["tracers"]
+    return number_density(p.solid_fraction, p.dimension) * (n - k) / n
 
 
 def replica_seed(scene_seed, point, replica):

@@ -19,7 +19,7 @@ from ...validation import is_boolean, is_in, is_integer, is_positive
 from ..base import Engine, PointResult, Work, replicas_at_once
 from ..checkpoints import fingerprint, save_npz
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, hcs_verdict, ignored_run_keys, plan_correlated_collisions,
-                           replica_seed, tracer_observables, validate_tracers)
+                           replica_seed, tracer_gas_density, tracer_observables, validate_tracers)
 from ..workers import run_replicas
 from .dump import write_tracer_dump
 from .replica import EDMDSetup, run_replica
@@ -143,7 +143,7 @@ class EDMDEngine(Engine):
         o, run = scene.options, scene.run
         eps = theory.require_fp_domain(p)
         n = number_density(p.solid_fraction, p.dimension)
-        rate = p.a * (1 - eps) * float(theory.friction_coefficient(p, n, 1.0))       # dt*/dC
+        rate = p.a * (1 - eps) * float(theory.friction_coefficient(p, n, 1.0))       # dt*/dC (nominal: where the outputs land)
         nu = float(theory.fokker_planck.gas_collision_frequency(p, n, 1.0))
         grid = scene.output_grid(p)["t_star"]
         clocks = np.concatenate([[0.0], np.asarray(grid) / rate])
@@ -182,7 +182,7 @@ class EDMDEngine(Engine):
         return self._results(p, pp, setup, records)
 
     def _results(self, p, pp, setup, records):
-        n = number_density(p.solid_fraction, p.dimension)
+        n = tracer_gas_density(p, self.scene.options)
         clock = np.asarray(setup.out_clock)
         eps_nominal = theory.epsilon(p)
         zeta = float(np.mean([_cooling_rate(rec) for rec in records]))

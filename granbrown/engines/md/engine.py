@@ -14,7 +14,7 @@ from ...theory.hydrodynamics import number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
 from ..base import Engine, PointResult, Work, replicas_at_once
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, hcs_verdict, ignored_run_keys, plan_correlated_collisions,
-                           replica_seed, tracer_observables, validate_tracers)
+                           replica_seed, tracer_gas_density, tracer_observables, validate_tracers)
 from ..workers import run_replicas
 from . import fidelity, names
 from .estimators import measured_cooling_rate
@@ -163,9 +163,10 @@ class MDEngine(Engine):
         clock_frames = obs.collision_clock(tgrid, tg_grid, times)
         eps_nominal = theory.epsilon(p)
         zeta_measured = measured_cooling_rate(thermos, dt, setup.rescale)
-        eps_measured = zeta_measured / (2 * p.a * float(theory.friction_coefficient(p, n, 1.0)))
+        n_gas = tracer_gas_density(p, self.scene.options)
+        eps_measured = zeta_measured / (2 * p.a * float(theory.friction_coefficient(p, n_gas, 1.0)))
         pm = theory.at_epsilon(p, eps_measured)
-        series, scalars, keep, trajectories = tracer_observables(p, pp, trajs, clock_frames, tg, eps_measured, n,
+        series, scalars, keep, trajectories = tracer_observables(p, pp, trajs, clock_frames, tg, eps_measured, n_gas,
                                                                  setup.tracer_mass, self.scene.options)
         series = {"t_star": series.pop("t_star"), "time": times[keep].tolist(), **series}
         box_ratio = setup.box_length / shear_instability_length(p, n)
