@@ -60,7 +60,7 @@ def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress
         data = rs.assemble(scene, plan, scene.engine, wall, point_results)
         w = world()
         data["mpi"] = {"ranks": w.size, **w.timings}       # rank 0's imbalance, communication, merge times
-        data["cost"] = rs.json_safe(cost_record(projections, wall))
+        data["cost"] = rs.json_safe(cost_record(projections, wall, resumed=resume))
         paths = rs.write(data, out)
         if report:
             path, figures = write_report(out)

@@ -74,7 +74,7 @@ def _cmd_run(args):
         return
     print(_summary_table(results.data))
     projected = results.data["cost"]["projected_wall_s"]
-    if projected:
+    if projected and not args.resume:
         print(f"wall time {results.wall_time:.3g} s against {projected:.3g} s projected")
     print(f"done in {results.wall_time:.2f} s; wrote " + ", ".join(str(p) for p in results.paths))
 

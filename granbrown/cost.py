@@ -185,12 +185,13 @@ def target_reason(scene):
 _LABELS = {"temperature_ratio_plateau": "T/T_g", "reduced_diffusion": "D*", "msd_final": "MSD(t*max)"}
 
 
-def cost_record(projections, actual_wall_s):
-    """results.json `cost`: projected against actual wall time."""
+def cost_record(projections, actual_wall_s, resumed=False):
+    """results.json `cost`: projected against actual wall time (a resumed run's actual time
+    covers only what was left to do, so it has no ratio)."""
     known = [pr for pr in projections if pr is not None]
     total = sum(pr.wall_s for pr in known) if known else None
-    return {"projected_wall_s": total, "actual_wall_s": actual_wall_s,
-            "actual_over_projected": actual_wall_s / total if total else None,
+    return {"projected_wall_s": total, "actual_wall_s": actual_wall_s, "resumed": resumed,
+            "actual_over_projected": actual_wall_s / total if total and not resumed else None,
             "points": [None if pr is None else pr.as_dict() for pr in projections]}
 
 
