@@ -214,17 +214,21 @@ def many_tracers(args):
         "",
         f"DSMC runs at the measured ε (Δ rescaled by `theory.at_epsilon`, Δ = {pm.mass_ratio:.5f}), 10⁵ trajectories.",
         "",
-        "| quantity | edmd | edmd / (1 − M/M_tot) | DSMC | finite-Δ Sonine | FP |",
+        "| quantity | edmd | edmd ÷ (1 − M/M_tot)ᵏ | DSMC | finite-Δ Sonine | FP |",
         "|---|---|---|---|---|---|",
         f"| T∞/T_g (plateau, t* ≥ t*max/2) | {scal[0]:.4f} ± {scal[1]:.4f} | {scal[0] / (1 - share):.4f} | "
         f"{dscal[0]:.4f} ± {dscal[1]:.4f} | {son:.4f} | {pt.theory['temperature_ratio_fp']:.4f} |",
-        f"| MSD(t* = {t[last]:.2f}) | {msd[last]:.3f} ± {dmsd[last]:.3f} | | {dsmc.series['msd_reduced'][last]:.3f} ± "
+        f"| MSD(t* = {t[last]:.2f}) | {msd[last]:.3f} ± {dmsd[last]:.3f} | {msd[last] / (1 - share) ** 2:.3f} | "
+        f"{dsmc.series['msd_reduced'][last]:.3f} ± "
         f"{dsmc.series['msd_reduced_stderr'][last]:.3f} | | Eq. (2.26) {eq226[last]:.3f} |",
         "",
         f"Deviations: T∞/T_g edmd − DSMC = {(scal[0] - dscal[0]) / math.hypot(scal[1], dscal[1]):+.1f}σ "
         f"(with the momentum share: {(scal[0] / (1 - share) - dscal[0]) / math.hypot(scal[1], dscal[1]):+.1f}σ), "
         f"edmd − finite-Δ Sonine = {(scal[0] - son) / scal[1]:+.1f}σ; "
-        f"MSD edmd − DSMC = {(msd[last] - dsmc.series['msd_reduced'][last]) / math.hypot(dmsd[last], dsmc.series['msd_reduced_stderr'][last]):+.1f}σ.",
+        f"MSD edmd − DSMC = {(msd[last] - dsmc.series['msd_reduced'][last]) / math.hypot(dmsd[last], dsmc.series['msd_reduced_stderr'][last]):+.1f}σ "
+        f"(with the momentum share: {(msd[last] / (1 - share) ** 2 - dsmc.series['msd_reduced'][last]) / math.hypot(dmsd[last], dsmc.series['msd_reduced_stderr'][last]):+.1f}σ). "
+        "k = 1 for the temperature and 2 for the MSD: with zero total momentum a tracer moves 1 − M/M_tot times its "
+        "coordinate relative to the rest of the system, whose motion is that of an unbounded gas.",
         "",
         "![Figs. 7 and 8 at 10⁵ trajectories](many_tracers.png)",
         "",
@@ -255,18 +259,22 @@ def _beyond_point(runs, phi, n, alpha_g, trajectories, seed):
     pt = res.points[0]
     p = Parameters(**pt.parameters)
     pm = theory.at_epsilon(p, pt.scalars["epsilon_measured"])
-    msd, dmsd = pt.series["msd_reduced"][-1], pt.series["msd_reduced_stderr"][-1]
+    msd, dmsd = (v / (1 - pt.scalars["momentum_share"]) ** 2
+                 for v in (pt.series["msd_reduced"][-1], pt.series["msd_reduced_stderr"][-1]))
     eq226 = float(theory.msd_reduced(pt.series["t_star"][-1], pm))
-    T, dT = pt.scalar("temperature_ratio_plateau")
-    Tl, dTl = pt.scalar("temperature_ratio_local_plateau")
+    share = pt.scalars["momentum_share"]                  # zero total momentum: T lowered by M/M_tot (exact in
+    T, dT = (v / (1 - share) for v in pt.scalar("temperature_ratio_plateau"))     # equilibrium), divided out
+    Tl, dTl = (v / (1 - share) for v in pt.scalar("temperature_ratio_local_plateau"))
     Tf, dTf = pt.scalar("flow_temperature_ratio_plateau")
-    D, dD = pt.scalar("reduced_diffusion")
+    # zero total momentum: the tracer moves (1 − M/M_tot) times the relative coordinate of tracer and
+    # rest, which diffuses as in an infinite gas, so the MSD and D* carry (1 − M/M_tot)² (docs/beyond_boltzmann.md)
+    D, dD = (v / (1 - share) ** 2 for v in pt.scalar("reduced_diffusion"))
     ref_T = pt.theory["temperature_ratio_sonine"]
     ref_D = pt.theory["reduced_diffusion_maxwell"]
     n_density = theory.hydrodynamics.number_density(phi)
     L = box_length(n, phi)
-    ratio, shift = backflow_estimate(p, phi, n)
-    row = {"phi": phi, "N": n, "alpha_g": alpha_g, "tracers": k, "replicas": replicas,
+    ratio, shift = backflow_estimate(p, phi)
+    row = {"phi": phi, "N": n, "alpha_g": alpha_g, "tracers": k, "replicas": replicas, "momentum_share": share,
            "trajectories": pt.counters["trajectories"], "box_over_sigma": L,
            "box_over_shear_length": L / shear_instability_length(p, n_density) if alpha_g < 1 else 0.0,
            "epsilon_measured": pt.scalars["epsilon_measured"], "T": T, "T_stderr": dT, "T_local": Tl,
@@ -302,7 +310,7 @@ def beyond(args):
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
     for ax, (key, ref, label) in zip(axes, (("T", "T_theory", "T∞/T_g ÷ theory − 1"),
                                             ("D", "D_theory", "D* ÷ theory − 1"),
-                                            ("msd10", "msd10_theory", "MSD(t* = 10) ÷ Eq. (2.26) − 1"))):
+                                            ("msd10", "msd10_theory", "MSD(t*max) ÷ Eq. (2.26) − 1"))):
         for ag, color in ((0.99, "C0"), (1.0, "C3")):
             rs = sweep[ag]
             phi = np.array([r["phi"] for r in rs])
@@ -314,7 +322,7 @@ def beyond(args):
                 ax.errorbar(phi * 1.05, yl, yerr=el, fmt="s--", ms=3, capsize=2, color=color, alpha=0.7,
                             label=f"α_g = {ag:g}, relative to the local flow")
         if key == "T":
-            ax.plot(phi, [r["backflow_shift_estimate"] for r in sweep[0.99]], "k:", label="backflow_estimate")
+            ax.plot(phi, [r["backflow_shift_estimate"] for r in sweep[0.99]], "k:", label="correlated-collision law (backflow_estimate)")
         ax.axhline(0, color="k", lw=0.8)
         ax.set(xscale="log", xlabel="solid fraction φ (N = 3025)", ylabel=label)
         ax.legend(fontsize=7)
@@ -340,16 +348,19 @@ def beyond(args):
     fig.tight_layout()
     fig.savefig(out / "beyond_box.png", dpi=130)
     plt.close(fig)
-    head = ("| φ | N | α_g | L/L_c | trajectories | ε measured | T∞/T_g ÷ theory | relative to local flow | "
-            "flow T/T_g | D* ÷ theory | MSD(10) ÷ Eq. (2.26) | backflow_estimate shift |")
+    head = ("| φ | N | α_g | L/L_c | trajectories | M/M_tot | ε measured | T∞/T_g ÷ theory | relative to local flow | "
+            "flow T/T_g | D* ÷ theory | MSD(t*max) ÷ Eq. (2.26) | backflow_estimate shift |")
     lines = ["# Beyond Boltzmann–Lorentz: the measurements", "",
              "Regenerate: `python scripts/study.py beyond --out docs/` (edmd, the Fig. 7 tracer; the write-up is "
-             "[beyond_boltzmann.md](beyond_boltzmann.md)). Errors are one standard error.", "", head,
+             "[beyond_boltzmann.md](beyond_boltzmann.md)). Errors are one standard error. Temperatures are divided "
+             "by 1 − M/M_tot, the exact equilibrium effect of zero total momentum on a tracer of mass share "
+             "M/M_tot (large in the small boxes), and D* and the MSD by (1 − M/M_tot)² (the tracer moves 1 − M/M_tot "
+             "times its coordinate relative to the rest); the theory is taken at each run's measured ε.", "", head,
              "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         f = lambda key, ref: f"{r[key] / r[ref]:.3f} ± {r[key + '_stderr'] / r[ref]:.3f}"  # noqa: E731
         lines.append(f"| {r['phi']:g} | {r['N']} | {r['alpha_g']:g} | {r['box_over_shear_length']:.2f} | "
-                     f"{r['trajectories']} | {r['epsilon_measured']:.4f} | {f('T', 'T_theory')} | "
+                     f"{r['trajectories']} | {r['momentum_share']:.3f} | {r['epsilon_measured']:.4f} | {f('T', 'T_theory')} | "
                      f"{f('T_local', 'T_theory')} | {r['T_flow']:.3f} ± {r['T_flow_stderr']:.3f} | {f('D', 'D_theory')} | "
                      f"{f('msd10', 'msd10_theory')} | {r['backflow_shift_estimate']:+.3f} |")
     lines += ["", "![density](beyond_density.png)", "", "![box size](beyond_box.png)", "",

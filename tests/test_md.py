@@ -298,12 +298,12 @@ def test_kill_minus_9_then_resume_loses_and_duplicates_no_frame(tmp_path):
 
 def test_backflow_estimate_grows_with_density_and_warns():
     p = Parameters(2, 0.02, 0.9, 0.99)
-    paper = backflow_estimate(p, 1.04e-3, 3025)
-    dense = backflow_estimate(p, 0.1, 3025)
+    paper = backflow_estimate(p, 1.04e-3)
+    dense = backflow_estimate(p, 0.1)
     assert paper[1] < BACKFLOW_WARN < dense[1]
-    # xi_E ∝ chi·phi, xi_h ∝ 1/ln L: the ratio is close to linear in phi at low density
-    low, double = backflow_estimate(p, 1e-3, 3025)[0], backflow_estimate(p, 2e-3, 3025)[0]
-    assert 1.9 < double / low < 2.1
+    # the measured mobility excess is linear in phi
+    low, double = backflow_estimate(p, 1e-3)[0], backflow_estimate(p, 2e-3)[0]
+    assert double / low == pytest.approx(2.0)
     scene = sc.load("fig7-md-dense")
     assert "WARNING" in pl.resolve(scene).points[0].simulated["correlated_collisions"]
 

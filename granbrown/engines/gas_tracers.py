@@ -72,18 +72,18 @@ def validate_tracers(engine, options):
                          "particles (keep tracers <= gas_particles/10; their dissipation heats the comparison)")
 
 
-def plan_correlated_collisions(pp, p, gas_particles):
-    """The backflow estimate as a plan entry, with a warning above BACKFLOW_WARN."""
-    ratio, shift = backflow_estimate(p, p.solid_fraction, gas_particles)
-    note = (f"correlated collisions (backflow), not in the theory: estimated xi_E/xi_h = {ratio:.3g}, "
-            f"T_inf/T_g shifted by {100 * shift:+.2g} % (Hynes-Kapral-Weinberg estimate)")
+def plan_correlated_collisions(pp, p):
+    """The correlated-collision estimate as a plan entry, with a warning above BACKFLOW_WARN."""
+    ratio, shift = backflow_estimate(p, p.solid_fraction)
+    note = (f"correlated collisions, not in the theory: tracer mobility {100 * ratio:+.2g} % beyond Enskog, "
+            f"T_inf/T_g shifted by {100 * shift:+.2g} % (the law measured with edmd, docs/beyond_boltzmann.md)")
     if shift > BACKFLOW_WARN:
         note += f"; WARNING: above {100 * BACKFLOW_WARN:g} %: lower system.solid_fraction to compare with theory"
     pp.on("correlated_collisions", note)
 
 
-def backflow_scalars(p, gas_particles):
-    ratio, shift = backflow_estimate(p, p.solid_fraction, gas_particles)
+def backflow_scalars(p):
+    ratio, shift = backflow_estimate(p, p.solid_fraction)
     return {"backflow_ratio_estimate": ratio, "backflow_temperature_shift_estimate": shift,
             "dilute_ok": shift <= BACKFLOW_WARN}
 

@@ -1,7 +1,7 @@
 """Hydrodynamic estimates beyond Boltzmann–Lorentz for a finite 2D box (docs/theory.md §8).
 
 Dilute 2D hard disks, units m_g = σ_g = T_g = 1: the shear viscosity, the HCS shear-instability
-length, and the Hynes–Kapral–Weinberg backflow estimate of a heavy tracer's mobility.
+length, and the measured excess of a heavy tracer's mobility over Enskog's.
 """
 import math
 
@@ -34,20 +34,21 @@ def shear_instability_length(p, density):
     return 2 * math.pi / math.sqrt(zeta / (2 * DILUTE_VISCOSITY / density))
 
 
-def backflow_estimate(p, solid_fraction, gas_particles):
-    """Correlated collisions (hydrodynamic backflow) that Boltzmann–Lorentz and Enskog leave out.
+#: the heavy tracer's mobility beyond Enskog in the elastic hard-disk gas, D*/D*_E − 1 = slope·φ, fitted
+#: to the edmd measurements of docs/beyond_boltzmann.md (Δ = 0.02, equal sizes, φ = 0.05–0.2, N = 100–6000)
+MOBILITY_EXCESS_SLOPE = 3.5
 
-    A heavy tracer's mobility is kinetic plus hydrodynamic (Hynes–Kapral–Weinberg):
-    1/ξ = 1/ξ_E + 1/ξ_h, ξ_E = Mγ_e the Enskog friction and ξ_h ≈ 4πη/ln(L/σ) the 2D Stokes
-    friction in a periodic box of side L (η of the dilute gas). ξ_E ∝ φ and ξ_h does not, so the
-    correction grows linearly with density: it is why MD must stay near the paper's φ ≈ 10⁻³.
-    Returns (ξ_E/ξ_h, predicted relative shift of T∞/T_g). An order-of-magnitude guide: at
-    φ = 0.1, N = 3025 it predicts friction × 0.48 where fig7-md-dense measured about 0.54.
-    """
-    n = number_density(solid_fraction)
-    xi_e = float(fp.friction_coefficient(p, n, 1.0)) / p.mass_ratio
-    xi_h = 4 * math.pi * DILUTE_VISCOSITY / math.log(box_length(gas_particles, solid_fraction) / p.contact_distance)
-    ratio = xi_e / xi_h
+
+def backflow_estimate(p, solid_fraction):
+    """Correlated collisions that Boltzmann–Lorentz and Enskog leave out, as measured.
+
+    In the elastic gas (no HCS vortices) the heavy tracer's mobility exceeds Enskog's by
+    MOBILITY_EXCESS_SLOPE·φ (±15 %), with no box-size dependence resolved for L/σ = 28–300: the
+    Hynes–Kapral–Weinberg estimate (ξ_E/ξ_h with ξ_h = 4πη/ln(L/σ)) overshoots it 2–8× and
+    grows with L where the data do not. A larger mobility raises ε to ε(1 + excess), hence the
+    T∞/T_g shift (1 − ε)/(1 − ε(1 + excess)) − 1, which the measured T∞ relative to the local
+    flow follows at α_g = 0.99. Returns (mobility excess, predicted relative shift of T∞/T_g)."""
+    ratio = MOBILITY_EXCESS_SLOPE * solid_fraction
     eps = fp.epsilon(p)
     eps_eff = eps * (1 + ratio)
     shift = (1 - eps) / (1 - eps_eff) - 1 if eps_eff < 1 else math.inf

@@ -89,7 +89,7 @@ class EDMDEngine(Engine):
             pp.on("exact_rescaling", "all velocities rescaled by one factor when T_g falls by 4: an exact change "
                                      "of time variable for hard particles")
         if p.dimension == 2:
-            plan_correlated_collisions(pp, p, o["gas_particles"])
+            plan_correlated_collisions(pp, p)
         if "velocity_histogram" in pp:
             pp.on("velocity_histogram", "observable 'velocity_distribution' needs it: tracer speeds at the last "
                                         f"output, {o['histogram_bins']} bins to c = {o['histogram_max']:g}")
@@ -202,7 +202,7 @@ class EDMDEngine(Engine):
         box = box_length(setup.gas_particles, setup.solid_fraction, setup.dimension)
         box_ratio = box / shear_instability_length(p, n) if p.dimension == 2 else 0.0    # (a 2D estimate)
         hcs_ok, reason, flow_max, density_max = hcs_verdict(records, box_ratio)
-        scalars.update(backflow_scalars(p, setup.gas_particles) if p.dimension == 2 else {})
+        scalars.update(backflow_scalars(p) if p.dimension == 2 else {})
         scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, hcs_ok=hcs_ok,
                        hcs_reason=reason, box_over_shear_length=box_ratio, flow_ratio_max=flow_max,
                        density_ratio_max=density_max,

@@ -82,7 +82,7 @@ class MDEngine(Engine):
         o = scene.options
         pp.on("contacts", f"soft Hooke disks: peak overlap {o['max_overlap']:g} sigma at "
                           f"{o['approach_speed']:g} v_g, {o['steps_per_contact']:g} steps per contact")
-        plan_correlated_collisions(pp, p, o["gas_particles"])
+        plan_correlated_collisions(pp, p)
         if o["rescale"]:
             pp.on("rescaled_hcs", f"all velocities rescaled every {o['rescale_every']} steps to T_g = 1; "
                                   "time mapped through the measured T_g")
@@ -171,7 +171,7 @@ class MDEngine(Engine):
         series = {"t_star": series.pop("t_star"), "time": times[keep].tolist(), **series}
         box_ratio = setup.box_length / shear_instability_length(p, n)
         hcs_ok, reason, flow_max, density_max = hcs_verdict(records, box_ratio)
-        scalars.update(backflow_scalars(p, setup.gas_particles))
+        scalars.update(backflow_scalars(p))
         scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, hcs_ok=hcs_ok,
                        hcs_reason=reason, box_over_shear_length=box_ratio,
                        flow_ratio_max=flow_max, density_ratio_max=density_max)
