@@ -230,6 +230,18 @@ def many_tracers(args):
         "k = 1 for the temperature and 2 for the MSD: with zero total momentum a tracer moves 1 − M/M_tot times its "
         "coordinate relative to the rest of the system, whose motion is that of an unbounded gas.",
         "",
+        "## What the comparison shows",
+        "",
+        f"The fluctuations that stopped the paper's quantitative comparison are gone: ±{100 * scal[1] / scal[0]:.2f} % "
+        f"on T∞/T_g and ±{100 * dmsd[last] / msd[last]:.2f} % on the MSD. Exact hard disks at the paper's density then "
+        "agree with the Boltzmann–Lorentz DSMC and with the finite-Δ Sonine theory once the exact finite-gas "
+        "momentum share is divided out (deviations above). The MSD resolves the O(Δ) correction to the "
+        f"Fokker–Planck limit: edmd and DSMC lie {100 * (dsmc.series['msd_reduced'][last] / eq226[last] - 1):.1f} % above "
+        f"Eq. (2.26) ({(dsmc.series['msd_reduced'][last] - eq226[last]) / dsmc.series['msd_reduced_stderr'][last]:+.1f}σ "
+        "for the DSMC). Correlated collisions at this density shift T∞/T_g by a predicted "
+        f"{100 * backflow_estimate(PAPER, PAPER.solid_fraction)[1]:+.2f} % (the law of beyond_boltzmann.md), below the "
+        "error.",
+        "",
         "![Figs. 7 and 8 at 10⁵ trajectories](many_tracers.png)",
         "",
         "Data: [many_tracers.csv](many_tracers.csv).",
