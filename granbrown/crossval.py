@@ -99,24 +99,26 @@ def dsmc_fixed_step_against_exact(trajectories=20000, t0=0.01):
 
 
 def edmd_against_dsmc(gas_particles=400, tracers=2, replicas=60):
-    """Exact hard disks at the paper's Fig. 7 point (a small gas) against the DSMC of it."""
-    share = tracers * 50 / (gas_particles - tracers + tracers * 50)
+    """Exact hard disks at the paper's Fig. 7 point (a small gas) against the DSMC of it, on the
+    same t* grid at the measured ε; the tracers' momentum share is divided out (T by 1 − s,
+    the MSD by (1 − s)², docs/beyond_boltzmann.md)."""
     md = run_quietly(_scene("edmd", {**FIG7, "solid_fraction": 1.0383e-3}, {"seed": 34, "t_star_max": 10.0},
-                            {"gas_particles": gas_particles, "tracers": tracers, "replicas": replicas}, observe=("temperature_ratio", "msd"))).points[0]
-    eps = md.scalars["epsilon_measured"]
-    dsmc_p = theory.at_epsilon(_params(md), eps)
-    ref = run_quietly(_scene("dsmc", {**FIG7, "mass_ratio": dsmc_p.mass_ratio},
-                             {"seed": 35, "trajectories": 100000, "t_star_max": 10.0},
+                            {"gas_particles": gas_particles, "tracers": tracers, "replicas": replicas},
+                            observe=("temperature_ratio", "msd"))).points[0]
+    share = md.scalars["momentum_share"]
+    t = md.series["t_star"]
+    dsmc_p = theory.at_epsilon(_params(md), md.scalars["epsilon_measured"])
+    ref = run_quietly(_scene("dsmc", {**FIG7, "mass_ratio": float(dsmc_p.mass_ratio)},
+                             {"seed": 35, "trajectories": 100000, "t_star_max": float(t[-1]),
+                              "t_star_min": float(t[0]), "samples": int(t.size)},
                              observe=("temperature_ratio", "msd"))).points[0]
-    name = f"edmd ({gas_particles} disks × {tracers} tracers × {replicas}) against dsmc at the measured ε, Fig. 7 point"
-    T, dT = md.scalar("temperature_ratio_plateau")
-    rT, rdT = ref.scalar("temperature_ratio_plateau")
-    return [Check(name, "T∞/T_g", T, dT, rT, rdT, "dsmc (10⁵)",
-                  known=f"zero total momentum lowers each tracer's T by its mass share {share:.3f}",
-                  allowance=share * rT),
-            Check(name, "MSD(t* = 10)", md.series["msd_reduced"][-1], md.series["msd_reduced_stderr"][-1],
-                  ref.series["msd_reduced"][-1], ref.series["msd_reduced_stderr"][-1], "dsmc (10⁵)",
-                  known=f"the momentum share {share:.3f}", allowance=share * ref.series["msd_reduced"][-1])]
+    name = (f"edmd ({gas_particles} disks × {tracers} tracers × {replicas}, momentum share {share:.3f} divided out) "
+            "against dsmc at the measured ε, Fig. 7 point")
+    T, dT = (v / (1 - share) for v in md.scalar("temperature_ratio_plateau"))
+    msd, dmsd = (v / (1 - share) ** 2 for v in (md.series["msd_reduced"][-1], md.series["msd_reduced_stderr"][-1]))
+    return [Check(name, "T∞/T_g", T, dT, *ref.scalar("temperature_ratio_plateau"), "dsmc (10⁵)"),
+            Check(name, f"MSD(t* = {t[-1]:.2f})", msd, dmsd, ref.series["msd_reduced"][-1],
+                  ref.series["msd_reduced_stderr"][-1], "dsmc (10⁵)")]
 
 
 def edmd_dense_against_theory(solid_fraction=0.1, replicas=20, tracers=10):
@@ -125,7 +127,7 @@ def edmd_dense_against_theory(solid_fraction=0.1, replicas=20, tracers=10):
                             {"gas_particles": 3025, "tracers": tracers, "replicas": replicas},
                             observe=("temperature_ratio", "msd"))).points[0]
     name = f"edmd at φ = {solid_fraction:g} (3025 disks, {tracers * replicas} trajectories) against theory at the measured ε"
-    T, dT = pt.scalar("temperature_ratio_plateau")
+    T, dT = (v / (1 - pt.scalars["momentum_share"]) for v in pt.scalar("temperature_ratio_plateau"))
     why = "correlated collisions and HCS vortices, beyond Boltzmann–Lorentz and Enskog (docs/beyond_boltzmann.md)"
     return [Check(name, "T∞/T_g", T, dT, pt.theory["temperature_ratio_sonine"], reference_name="finite-Δ Sonine",
                   known=why, allowance=math.inf)]
