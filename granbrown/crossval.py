@@ -121,7 +121,7 @@ def edmd_against_dsmc(gas_particles=400, tracers=2, replicas=60):
                   ref.series["msd_reduced_stderr"][-1], "dsmc (10⁵)")]
 
 
-def edmd_dense_against_theory(solid_fraction=0.1, replicas=20, tracers=10):
+def edmd_dense_against_theory(solid_fraction=0.1, replicas=60, tracers=10):
     """At φ = 0.1 the Boltzmann–Lorentz picture is expected to fail (docs/beyond_boltzmann.md)."""
     pt = run_quietly(_scene("edmd", {**FIG7, "solid_fraction": solid_fraction}, {"seed": 36, "t_star_max": 10.0},
                             {"gas_particles": 3025, "tracers": tracers, "replicas": replicas},
@@ -133,7 +133,7 @@ def edmd_dense_against_theory(solid_fraction=0.1, replicas=20, tracers=10):
                   known=why, allowance=math.inf)]
 
 
-def md_against_edmd(replicas=4):
+def md_against_edmd(replicas=8):
     """LAMMPS soft disks against exact hard disks on the md tracer scene (φ = 0.05)."""
     system = dict(dimension=2, mass_ratio=0.2, alpha=0.8, alpha_g=0.95, solid_fraction=0.05)
     common = {"gas_particles": 300, "tracers": 2, "replicas": replicas, "hcs_collisions": 10}
