@@ -72,15 +72,18 @@ class DSMCEngine(Engine):
 
     @classmethod
     def work(cls, scene, p):
-        """Per trajectory: tracer collisions λ⟨|w − c₁|⟩τ_max, with ⟨|w − c₁|⟩ = ⟨|c₁|⟩(1 + ΔT∞/T_g)^½
-        for Gaussian w and c₁ (exact), or the fixed-step scheme's steps."""
+        """Per trajectory: tracer collisions λ∫⟨|w − c₁|⟩dτ, with ⟨|w − c₁|⟩ = ⟨|c₁|⟩(1 + ΔT/T_g)^½ for
+        Gaussian w and c₁ and T/T_g(t) the finite-Δ relaxation, or the fixed-step scheme's steps."""
         su = cls._setup(scene, p)
         if scene.options["method"] == "fixed-step":
             return Work(amount=batches.fixed_step_count(su), unit="steps", units=scene.run["trajectories"],
                         trajectories_per_unit=1, parallel=1, rate_key=("dsmc", "fixed-step"))
-        ratio = float(theory.asymptotic_temperature_ratio(p)) if theory.epsilon(p) < 1 else 1.0
-        amount = (su.prm[kernel.P_LAM] * su.prm[kernel.P_MEAN_C] * math.sqrt(1 + p.mass_ratio * ratio)
-                  * float(su.out_tau[-1]))
+        clock = "t_star" if theory.epsilon(p) < 1 else "s"
+        x = np.linspace(0.0, float(scene.output_grid(p)[clock][-1]), 201)
+        ratio = theory.finite_mass.temperature_ratio_relaxation(     # T/T_g(t) at finite Δ, any ε
+            x, p, "maxwell", scene.run["initial_temperature_ratio"], clock=clock)
+        speed = float(np.mean(0.5 * (np.sqrt(1 + p.mass_ratio * ratio[1:]) + np.sqrt(1 + p.mass_ratio * ratio[:-1]))))
+        amount = su.prm[kernel.P_LAM] * su.prm[kernel.P_MEAN_C] * speed * float(su.out_tau[-1])
         return Work(amount=amount, unit="collisions", units=scene.run["trajectories"], trajectories_per_unit=1,
                     parallel=1, rate_key=("dsmc", "exact"))
 
