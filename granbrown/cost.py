@@ -1,5 +1,5 @@
 """Cost and error before a run: the projected wall time and the expected standard errors of
-each point (docs/accuracy_cost.md §1).
+each point (docs/cost_model.md).
 
 Wall time = work / (rate × units run at once). Each engine states its work from the physics
 (`Engine.work`): tracer collisions per trajectory for dsmc, gas collisions per replica for
