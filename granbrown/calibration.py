@@ -55,15 +55,8 @@ def load() -> tuple[dict, str]:
 def _in_log_phi(rows, phi, key):
     """log(rate) linear in log φ between the calibrated solid fractions (constant beyond)."""
     rows = sorted(rows, key=lambda r: r["phi"])
-    x = math.log(phi)
-    xs = [math.log(r["phi"]) for r in rows]
-    ys = [math.log(r[key]) for r in rows]
-    if x <= xs[0]:
-        return math.exp(ys[0])
-    if x >= xs[-1]:
-        return math.exp(ys[-1])
-    k = next(i for i in range(1, len(xs)) if x <= xs[i])
-    return math.exp(ys[k - 1] + (ys[k] - ys[k - 1]) * (x - xs[k - 1]) / (xs[k] - xs[k - 1]))
+    return float(np.exp(np.interp(math.log(phi), [math.log(r["phi"]) for r in rows],
+                                  [math.log(r[key]) for r in rows])))
 
 
 def _edmd_rate(table, d, phi, n, cells):

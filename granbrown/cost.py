@@ -30,13 +30,8 @@ from . import theory
 from .calibration import overhead, rate
 from .engines import engine_class
 from .errors import DomainError, SceneError
-from .scene import Scene, apply_overrides, from_dict
+from .scene import TARGET_QUANTITIES, Scene, apply_overrides, from_dict
 from .theory._numerics import t_minus_one_plus_exp
-
-#: the scalars a target error can name → the observable that produces it
-TARGET_QUANTITIES = {"temperature_ratio_plateau": "temperature_ratio", "reduced_diffusion": "diffusion",
-                     "msd_final": "msd"}
-
 
 @dataclass
 class Projection:
@@ -58,8 +53,7 @@ class Projection:
 
 # --- variance per trajectory -------------------------------------------------------------
 
-def _msd_1d(t):
-    return t_minus_one_plus_exp(np.asarray(t, dtype=float))
+_msd_1d = t_minus_one_plus_exp          # m(t) = t − 1 + e^(−t), without its cancellation at small t
 
 
 def _position_covariance(t, d):

@@ -26,6 +26,9 @@ SYSTEM_KEYS = {"dimension": None, "mass_ratio": None, "alpha": None, "alpha_g": 
                "size_ratio": 1.0, "solid_fraction": 0.0}
 TOP_KEYS = ("name", "engine", "description", "system", "run", "observe")
 
+#: the scalars run.target_error can name → the observable that produces each
+TARGET_QUANTITIES = {"temperature_ratio_plateau": "temperature_ratio", "reduced_diffusion": "diffusion",
+                     "msd_final": "msd"}
 #: [run] keys → (default, check); an engine says which of them mean nothing to it
 RUN_KEYS = {
     "seed": (1, is_integer(0)),
@@ -38,8 +41,7 @@ RUN_KEYS = {
     "initial_temperature_ratio": (1.0, is_positive),
     "initial_distribution": ("maxwellian", is_one_of("maxwellian", "uniform")),
     "target_error": (None, is_in(0.0, 1.0, low_open=True, high_open=True)),   # relative, of target_quantity
-    "target_quantity": ("temperature_ratio_plateau", is_one_of("temperature_ratio_plateau", "reduced_diffusion",
-                                                              "msd_final")),
+    "target_quantity": ("temperature_ratio_plateau", is_one_of(*TARGET_QUANTITIES)),
 }
 
 

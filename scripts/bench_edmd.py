@@ -18,7 +18,6 @@ from granbrown.api import load_scene
 from granbrown.engines.edmd import replica as R
 from granbrown.engines.edmd.engine import EDMDEngine
 from granbrown.engines.edmd.throughput import throughput
-from granbrown.plan import resolve
 
 #: the md engine's projection for the same statistics (fig7-md-paper; docs/cluster.md)
 MD_PROJECTED_HOURS = 598.0          # 1195 core-hours on 2 cores (scripts/bench_scale.py)
@@ -41,8 +40,7 @@ def main():
               flush=True)
     # one replica of the paper protocol, timed, and the projection to 2 x 501 runs on 2 cores
     scene = load_scene("fig7", ["system.alpha=0.9"])
-    engine = EDMDEngine(scene, resolve(scene), "/tmp", progress=False)
-    setup = engine.setup(scene.points()[0])
+    setup = EDMDEngine.setup_for(scene, scene.points()[0])
     R.run_replica(setup, 1)                                                   # compile everything once
     start = time.perf_counter()
     rec = R.run_replica(setup, 2)

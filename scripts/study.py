@@ -26,10 +26,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import granbrown  # noqa: E402
 from granbrown import theory  # noqa: E402
 from granbrown.engines.edmd import kernel as K, replica as R  # noqa: E402
-from granbrown.engines.edmd.engine import EDMDEngine  # noqa: E402
+from analysis.observables import reduced_fourth_moment  # noqa: E402
+from granbrown.engines.edmd.engine import EDMDEngine, replica_cooling_rate  # noqa: E402
+from granbrown.engines.gas_tracers import tracer_gas_density  # noqa: E402
 from granbrown.engines.edmd.layout import TRACER, V  # noqa: E402
 from granbrown.parameters import Parameters  # noqa: E402
-from granbrown.plan import resolve  # noqa: E402
 from granbrown.results import write_rows  # noqa: E402
 from granbrown.theory.finite_mass import temperature_ratio_relaxation  # noqa: E402
 from granbrown.theory.hydrodynamics import backflow_estimate, box_length, shear_instability_length  # noqa: E402
@@ -60,14 +61,13 @@ def _gas_moments(args):
     R.advance_to(S, g, c, prm, ip, g[K.G_CLOCK] + setup.production_clock, setup, "production")
     P, I = S[0], S[2]
     v2 = np.sum(P[I[:, TRACER] == 0, V:V + 2] ** 2, axis=1)
-    return 2 * np.mean(v2**2) / (4 * np.mean(v2) ** 2)
+    return float(reduced_fourth_moment(np.mean(v2), np.mean(v2**2), 2))
 
 
 def _gas_fourth_moment(tracers, alpha_g, replicas, seed0=900):
     scene = granbrown.load_scene("fig7", ["system.alpha=0.9", f"system.alpha_g={alpha_g}",
                                           f"edmd.tracers={tracers}"])
-    engine = EDMDEngine(scene, resolve(scene), "/tmp", progress=False)
-    setup = engine.setup(scene.points()[0])
+    setup = EDMDEngine.setup_for(scene, scene.points()[0])
     with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
         values = np.array(list(pool.map(_gas_moments, [(setup, seed0 + r) for r in range(replicas)])))
     return float(values.mean()), float(values.std(ddof=1) / math.sqrt(replicas))
@@ -90,16 +90,14 @@ def _encounters(folder, L, contact=1.0):
     return found, expected
 
 
-def _epsilon_spread(folder, p, tracers):
-    """Mean and standard error of ε over the replicas' own cooling rates (the tracers' friction
-    at the gas density, engines/gas_tracers.tracer_gas_density)."""
-    n = theory.hydrodynamics.number_density(p.solid_fraction) * (3025 - tracers) / 3025
+def _epsilon_spread(folder, p, options):
+    """Mean and standard error of ε over the replicas' own cooling rates (the engine's fit, and
+    the tracers' friction at the gas density)."""
+    n = tracer_gas_density(p, options)
     rates = []
     for path in sorted(Path(folder).glob("replica_*.npz")):
         with np.load(path) as f:
-            c, lnt = f["history_clock"], f["history_log_temperature"]
-        late = c >= 0.1 * c[-1]
-        rates.append(-np.polyfit(c[late], lnt[late], 1)[0])
+            rates.append(replica_cooling_rate({k: f[k] for k in ("history_clock", "history_log_temperature")}))
     eps = np.array(rates) / (2 * p.a * float(theory.friction_coefficient(p, n, 1.0)))
     return float(eps.mean()), float(eps.std(ddof=1) / math.sqrt(eps.size))
 
@@ -122,7 +120,7 @@ def many_tracers(args):
     pt = prod.points[0]
     folder = runs / "many_tracers" / "edmd_point_00"
     p = Parameters(**pt.parameters)
-    eps_m, eps_err = _epsilon_spread(folder, p, MANY_TRACERS)
+    eps_m, eps_err = _epsilon_spread(folder, p, prod.scene["edmd"])
     pm = theory.at_epsilon(PAPER, pt.scalar("epsilon_measured")[0])
     # 3. DSMC at the measured ε (Δ rescaled by at_epsilon), 10^5 trajectories
     t = pt.series["t_star"]             # DSMC on the same t* grid (log spaced, as the edmd outputs)

@@ -2,6 +2,7 @@
 measured ones, run.target_error, the calibration cache, and the cost record in results.json."""
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ from granbrown import calibration, cost
 from granbrown.api import load_scene
 from granbrown.cli import main
 from granbrown.engines import engine_class
-from granbrown.errors import GranbrownError, SceneError
+from granbrown.errors import GranbrownError
 from granbrown.plan import resolve
 from granbrown.theory import sonine_a2
 from conftest import Z, run_points, scene_dict
@@ -139,10 +140,5 @@ def test_bad_targets_are_clear_errors(change, message):
             data["run"].update(value)
         else:
             data[key] = value
-    with pytest.raises(GranbrownError, match=re_escape(message)):
+    with pytest.raises(GranbrownError, match=re.escape(message)):
         load_scene(data)
-
-
-def re_escape(text):
-    import re
-    return re.escape(text)

@@ -1,7 +1,6 @@
 """The `dsmc` engine: plan → kernel chunks (checkpointed) → shared observables."""
 from __future__ import annotations
 
-import math
 import signal
 import time
 from contextlib import contextmanager

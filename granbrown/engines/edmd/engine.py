@@ -125,7 +125,7 @@ class EDMDEngine(Engine):
         su = cls.setup_for(scene, p)
         n, k = o["gas_particles"], o["tracers"]
         share = (n - k) / n                     # in production, a disk's partners are gas with this chance
-        gas = 0.5 * n * su.collision_frequency * (su.hcs_clock + share * (n - k) / n * su.production_clock)
+        gas = 0.5 * n * su.collision_frequency * (su.hcs_clock + share**2 * su.production_clock)
         tracer = k * share * su.collision_frequency * su.production_clock * (
             0.5 * (1 + p.size_ratio)) ** (p.dimension - 1) * np.sqrt((1 + p.mass_ratio * su.initial_ratio) / 2)
         return Work(amount=gas + tracer, unit="collisions", units=o["replicas"], trajectories_per_unit=o["tracers"],
@@ -185,7 +185,7 @@ class EDMDEngine(Engine):
         n = tracer_gas_density(p, self.scene.options)
         clock = np.asarray(setup.out_clock)
         eps_nominal = theory.epsilon(p)
-        zeta = float(np.mean([_cooling_rate(rec) for rec in records]))
+        zeta = float(np.mean([replica_cooling_rate(rec) for rec in records]))
         eps_measured = zeta / (2 * p.a * float(theory.friction_coefficient(p, n, 1.0)))
         pm = theory.at_epsilon(p, eps_measured)
         trajs = [Trajectory(path="", steps=np.arange(clock.size), times=clock, ids=rec["ids"],
@@ -249,7 +249,7 @@ def _local_flow_observables(p, records, trajs, t_star, tg, keep, mass):
                  if per_replica.size > 1 else None}
 
 
-def _cooling_rate(record):
+def replica_cooling_rate(record):
     """ζ at T_g = 1 from ln T_g against the collision clock (d ln T_g/dC = −ζ(T_g=1)), over the
     production after its first tenth (the tracers' start)."""
     c, lnt = record["history_clock"], record["history_log_temperature"]

@@ -65,7 +65,7 @@ class MDEngine(Engine):
             raise SceneError(f"md.thermo_every = {o['thermo_every']} must be a multiple of md.rescale_every = "
                              f"{o['rescale_every']} (the rescaling energy is recorded on those steps)")
         validate_tracers("md", o)
-        dt = fidelity.contact_time(o["max_overlap"], o["approach_speed"]) / o["steps_per_contact"]
+        dt = fidelity.time_step(o["max_overlap"], o["approach_speed"], o["steps_per_contact"])
         for p in scene.points():
             try:
                 hcs, production, _ = cls.step_counts(scene, p, dt)
@@ -113,7 +113,7 @@ class MDEngine(Engine):
         """Atom-steps per replica; dt from the contact stiffness (the calibration of the realised
         restitution does not change it)."""
         o = scene.options
-        dt = fidelity.contact_time(o["max_overlap"], o["approach_speed"]) / o["steps_per_contact"]
+        dt = fidelity.time_step(o["max_overlap"], o["approach_speed"], o["steps_per_contact"])
         hcs, production, _ = cls.step_counts(scene, p, dt)
         atoms = o["gas_particles"]
         return Work(amount=atoms * (hcs + production), unit="atom-steps", units=o["replicas"],

@@ -52,6 +52,11 @@ def contact_time(max_overlap, approach_speed, temperature=1.0):
     return math.pi * math.sqrt(GAS_GAS_REDUCED_MASS / stiffness(max_overlap, approach_speed, temperature))
 
 
+def time_step(max_overlap, approach_speed, steps_per_contact, temperature=1.0):
+    """Δt = t_c/steps_per_contact of the production contact model."""
+    return contact_time(max_overlap, approach_speed, temperature) / steps_per_contact
+
+
 def contact_script(kn, dt, e_gg, e_gt):
     """LAMMPS commands that set the production contact model (lammps_inputs/contacts.in) on
     atoms that already exist: the calibration runs and the tests use the same file."""
@@ -149,7 +154,7 @@ def contact_model(alpha_g, alpha, mass_ratio, max_overlap=0.005, approach_speed=
         raise ParameterError("md.steps_per_contact", ">= 5 for a resolved contact", steps_per_contact)
     kn = stiffness(max_overlap, approach_speed, temperature)
     tc = contact_time(max_overlap, approach_speed, temperature)
-    dt = tc / steps_per_contact
+    dt = time_step(max_overlap, approach_speed, steps_per_contact, temperature)
     real_gg, _ = phase_averaged_restitution(alpha_g, kn, dt, 1.0)
     real_gt, spread = phase_averaged_restitution(alpha, kn, dt, 1.0 / mass_ratio)
     return ContactModel(kn=kn, dt=dt, contact_time=tc, max_overlap=max_overlap, approach_speed=approach_speed,
