@@ -94,8 +94,11 @@ class Scene:
         return {"t_star": t_star, "s": s}
 
     def to_dict(self) -> dict:
+        """The scene as a table that from_dict reads back (without the [run] defaults its engine ignores)."""
+        ignored = engine_class(self.engine).ignored_run_keys
         return {"name": self.name, "engine": self.engine, "description": self.description,
-                "system": dict(self.system), "run": dict(self.run), "observe": {"quantities": list(self.observe)},
+                "system": dict(self.system), "run": {k: v for k, v in self.run.items() if k not in ignored},
+                "observe": {"quantities": list(self.observe)},
                 self.engine: dict(self.options), "source": self.source}
 
 

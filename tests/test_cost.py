@@ -142,3 +142,14 @@ def test_bad_targets_are_clear_errors(change, message):
             data[key] = value
     with pytest.raises(GranbrownError, match=re.escape(message)):
         load_scene(data)
+
+
+@pytest.mark.parametrize("scene_name", ["fig7", "fig7-md"])
+def test_target_error_picks_the_replicas_of_the_gas_engines(scene_name):
+    """md and edmd: the target sets replicas = trajectories / tracers per gas (not run.trajectories,
+    which those engines refuse)."""
+    scene = load_scene(scene_name, ["system.alpha=0.9", "run.target_error=0.01"])
+    p = scene.points()[0]
+    needed = cost.trajectories_for_target(scene, p, "temperature_ratio_plateau", 0.01)
+    assert scene.options["replicas"] == max(2, math.ceil(needed / scene.options["tracers"]))
+    assert "run.target_error" in scene.source
