@@ -6,6 +6,7 @@ the CSV tables behind them.
     python scripts/study.py many-tracers --out docs/     # docs/many_tracers.md (issue 11 §4)
     python scripts/study.py beyond --out docs/           # docs/beyond_boltzmann_data.md (issue 11 §3)
     python scripts/study.py crossval --out docs/         # docs/crossval.md (issue 11 §6)
+    python scripts/study.py accuracy-cost --out docs/    # docs/accuracy_cost.md (issue 11 §2)
 """
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ import granbrown  # noqa: E402
 from granbrown import theory  # noqa: E402
 from granbrown.engines.edmd import kernel as K, replica as R  # noqa: E402
 from analysis.observables import reduced_fourth_moment  # noqa: E402
+from studies import accuracy_cost  # noqa: E402
 from granbrown.engines.edmd.engine import EDMDEngine, replica_cooling_rate  # noqa: E402
 from granbrown.engines.gas_tracers import tracer_gas_density  # noqa: E402
 from granbrown.engines.edmd.layout import TRACER, V  # noqa: E402
@@ -416,11 +418,14 @@ def main():
     be = sub.add_parser("beyond", help="density and box-size law of the Fig. 7 tracer (docs/beyond_boltzmann.md)")
     be.add_argument("--trajectories", type=int, default=300, help="per point (default 300)")
     cv = sub.add_parser("crossval", help="every comparison with its deviation and verdict (docs/crossval.md)")
-    for s in (mt, be, cv):
+    ac = sub.add_parser("accuracy-cost", help="error against wall time, every engine and knob (docs/accuracy_cost.md)")
+    ac.add_argument("--quick", action="store_true", help="a small sweep (minutes) that checks the page's machinery")
+    for s in (mt, be, cv, ac):
         s.add_argument("--out", default="docs")
         s.add_argument("--runs", default="runs/study", help="where the runs are kept (resumable)")
     args = ap.parse_args()
-    {"many-tracers": many_tracers, "beyond": beyond, "crossval": crossval_report}[args.study](args)
+    {"many-tracers": many_tracers, "beyond": beyond, "crossval": crossval_report,
+     "accuracy-cost": accuracy_cost.run}[args.study](args)
 
 
 if __name__ == "__main__":

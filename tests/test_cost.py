@@ -59,16 +59,17 @@ def test_expected_standard_errors_match_the_measured_ones(target_run):
 
 
 def test_dsmc_work_is_the_collisions_the_kernel_counts(target_run):
-    """Counted collisions are a sum of independent per-trajectory counts: their spread is below
-    √(counted)·√2 (Poisson, doubled for the correlated rates of one trajectory); the model
-    neglects the Sonine gas's a₂ in the relative speed, at most |a₂|Δ T∞/T_g relative."""
+    """Counted collisions against the model, within Z standard errors of the count (from the spread
+    of the batches' collisions per trajectory); the model neglects the Sonine gas's a₂ in the
+    relative speed, at most |a₂|Δ·max(T/T_g) relative, and T/T_g rises from 1 to T∞/T_g."""
     scene, point = target_run
     p = scene.points()[0]
     w = engine_class("dsmc").work(scene, p)
     predicted = w.amount * w.units
-    counted = point.counters["collisions"]
-    allowance = abs(sonine_a2(p.alpha_g, 2)) * p.mass_ratio * 1.5 * predicted
-    assert abs(counted - predicted) <= Z * math.sqrt(2 * counted) + allowance, (counted, predicted)
+    counted, stderr = point.counters["collisions"], point.counters["collisions_stderr"]
+    ratio = max(1.0, point.theory["temperature_ratio_sonine"])
+    allowance = abs(sonine_a2(p.alpha_g, 2)) * p.mass_ratio * ratio * predicted
+    assert abs(counted - predicted) <= Z * stderr + allowance, (counted, predicted, stderr)
 
 
 def test_edmd_work_is_the_collisions_it_counts(tmp_path):

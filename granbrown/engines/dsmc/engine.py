@@ -182,8 +182,10 @@ class DSMCEngine(Engine):
             series["velocity_distribution_bin_edges"] = edges.tolist()
         c = state["counters"].sum(axis=0)
         wall = float(state["wall"])
+        per_trajectory = state["counters"][:, 0] / np.maximum(counts, 1)     # the batches' collisions per trajectory
+        spread = float(bounds[-1] * per_trajectory.std(ddof=1) / np.sqrt(len(counts))) if len(counts) > 1 else None
         counters = {"trajectories": int(bounds[-1]), "batches": int(len(counts)),
-                    "collisions": int(c[0]), "candidates": int(c[1]), "steps": int(c[2]),
+                    "collisions": int(c[0]), "collisions_stderr": spread, "candidates": int(c[1]), "steps": int(c[2]),
                     "kernel_wall_s": wall, "threads": numba.get_num_threads(),
                     "collisions_per_s": c[0] / wall if wall > 0 else None}
         return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,

@@ -25,6 +25,7 @@ def throughput(n, phi, collisions, cell_particles, d=2):
     setup_s = time.perf_counter() - start
     R.advance_to(S, g, c, prm, ip, 2.0 / nu, su, "warm-up")                 # compiled, and relaxed a little
     first, events = int(c[K.C_COLLISIONS]), int(c[K.C_EVENTS])
+    crossings, stale = int(c[K.C_CROSSINGS]), int(c[K.C_STALE])
     clock = g[K.G_CLOCK] + 2.0 * collisions / n / nu
     start = time.perf_counter()
     R.advance_to(S, g, c, prm, ip, clock, su, "measure")
@@ -33,4 +34,6 @@ def throughput(n, phi, collisions, cell_particles, d=2):
     return {"N": n, "phi": phi, "cell_particles": cell_particles, "cells_per_side": int(ip[K.I_M]),
             "collisions": done, "wall_s": wall, "collisions_per_s": done / wall,
             "events_per_collision": (int(c[K.C_EVENTS]) - events) / done,
+            "crossings_per_collision": (int(c[K.C_CROSSINGS]) - crossings) / done,
+            "stale_per_collision": (int(c[K.C_STALE]) - stale) / done,
             "bytes_per_particle": sum(a.nbytes for a in S) / n, "setup_s": setup_s}
