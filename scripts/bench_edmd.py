@@ -19,11 +19,12 @@ import argparse
 import math
 import time
 
+import numba as nb
 import numpy as np
 
 
 from granbrown.api import load_scene
-from granbrown.engines.edmd import replica as R
+from granbrown.engines.edmd import calendar, replica as R
 from granbrown.engines.edmd.engine import EDMDEngine
 from granbrown.engines.edmd.throughput import throughput
 
@@ -64,6 +65,23 @@ def main():
           f"for the md engine (x{MD_PROJECTED_HOURS / hours:.0f})")
 
 
+@nb.njit(cache=True)
+def _calendar_churn(heap, hk, where, updates, seed):
+    """The calendar's part of an event: the earliest particle gets a new, later time."""
+    np.random.seed(seed)
+    for _ in range(updates):
+        calendar.set_key(heap, hk, where, heap[0], hk[0] + np.random.exponential(heap.shape[0]))
+
+
+def calendar_update_ns(n=3025, updates=10_000_000):
+    heap, hk, where = np.empty(n, np.int64), np.empty(n), np.empty(n, np.int64)
+    calendar.build(heap, hk, where, np.random.default_rng(1).exponential(n, n))
+    _calendar_churn(heap, hk, where, 1000, 1)
+    start = time.perf_counter()
+    _calendar_churn(heap, hk, where, updates, 2)
+    return 1e9 * (time.perf_counter() - start) / updates
+
+
 def breakdown(collisions, n=3025):
     """Fit wall/collision = a·(events other than collisions) + b·(pair tests) + c over cell
     sizes and densities. A collision predicts 2 particles over 3^d cells, a crossing scans the
@@ -90,6 +108,7 @@ def breakdown(collisions, n=3025):
     print(f"fit over {len(rows)} runs (rms residual {np.sqrt(np.mean(resid ** 2)):.2f} us/collision): "
           f"{1e3 * a:.0f} ns per crossing or stale event (calendar and bookkeeping), {1e3 * b:.1f} ns per pair test, "
           f"{1e3 * c:.0f} ns per collision besides its tests", flush=True)
+    print(f"one calendar update of the earliest event (binary heap, N = {n}): {calendar_update_ns(n):.0f} ns", flush=True)
     for phi in sorted({r[3] for r in rows}):
         best = min((r for r in rows if r[3] == phi), key=lambda r: r[2])
         print(f"  phi = {phi:g}: fastest measured {best[2]:.2f} us/collision ({1e6 / best[2]:.3g}/s), of which "

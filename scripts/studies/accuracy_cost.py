@@ -21,7 +21,7 @@ import os
 import shutil
 import subprocess
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -34,8 +34,6 @@ import numpy as np  # noqa: E402
 import granbrown  # noqa: E402
 from granbrown.cost import apply_target, project_scene  # noqa: E402
 from granbrown.results import Results, write_rows  # noqa: E402
-from granbrown.theory import finite_mass as fm  # noqa: E402
-from granbrown.parameters import Parameters  # noqa: E402
 
 QUANTITIES = ["temperature_ratio", "msd", "diffusion"]
 PAPER_SYSTEM = dict(dimension=2, mass_ratio=0.02, alpha=0.9, alpha_g=0.99)
@@ -62,7 +60,6 @@ class Case:
     scene: dict
     reference: str              # "bl" or the tag of the edmd reference at the md point
     mpi_ranks: int = 0          # > 0: run under mpiexec -n mpi_ranks
-    rows: dict = field(default_factory=dict)
 
     @property
     def tag(self):
