@@ -123,8 +123,12 @@ def serial_runs(tmp_path_factory):
             folder = tmp_path_factory.mktemp(f"serial_{engine}")
             scene = _scene(folder, engine)
             cache[engine] = scene, _serial(scene, folder / "out")
+            SERIAL_FOLDERS[engine] = folder / "out"
         return cache[engine]
     return get
+
+
+SERIAL_FOLDERS = {}
 
 
 @pytest.mark.parametrize("engine", _engines())
@@ -174,7 +178,7 @@ def test_a_killed_rank_leaves_a_run_that_resumes_without_loss_or_repeat(serial_r
     out = tmp_path / "mpi"
     proc = subprocess.Popen(_command(2, scene, out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 300
-    while not list(out.glob(UNIT_FILES[engine])) and proc.poll() is None and time.time() < deadline:
+    while not _ready_to_kill(out, engine) and proc.poll() is None and time.time() < deadline:
         time.sleep(0.02)
     pid = _pid_of_rank(1, out)
     assert proc.poll() is None and pid is not None, "the run ended before a rank could be killed"
@@ -184,7 +188,45 @@ def test_a_killed_rank_leaves_a_run_that_resumes_without_loss_or_repeat(serial_r
     assert finished >= 1
     again = _run(2, scene, out, "--resume")
     assert again.returncode == 0, again.stderr[-2000:]
-    assert _numbers(out) == reference                   # the full count, nothing run twice
+    if engine == "md":
+        _assert_md_frames_kept(out, SERIAL_FOLDERS["md"], reference)
+    else:
+        assert _numbers(out) == reference               # the full count, nothing run twice
+
+
+def _ready_to_kill(out, engine):
+    """A unit has finished; for md, also an unfinished replica is in production past a restart
+    file, so that the resume takes the continuation path."""
+    if not list(out.glob(UNIT_FILES[engine])):
+        return False
+    return engine != "md" or any(not (r / "done.json").exists() and list(r.glob("production.*.restart"))
+                                 for r in out.glob("md_point_00/replica_*"))
+
+
+def _frames(dump):
+    return [(int(f.split("\n", 1)[0]), f) for f in dump.read_text().split("ITEM: TIMESTEP\n")[1:]]
+
+
+def _assert_md_frames_kept(out, serial, reference):
+    """An md replica stopped in production continues from its latest LAMMPS restart. Its frames
+    up to that step are kept as written; after it the trajectory is a new continuation (LAMMPS
+    rebuilds its neighbour lists on read_restart: round-off, then chaos), not the serial one. So:
+    the same counts and steps, every frame once, and every frame that was written before the
+    kill byte-identical to the serial run's."""
+    mine = _numbers(out)
+    assert [p["counters"] for p in mine] == [p["counters"] for p in reference]
+    assert [p["series"]["time"] for p in mine] == [p["series"]["time"] for p in reference]   # t* rides on the measured ε
+    replicas = sorted((serial / "md_point_00").glob("replica_*"))
+    resumed = 0
+    assert replicas and len(replicas) == len(list((out / "md_point_00").glob("replica_*/done.json")))
+    for folder in replicas:
+        record = json.loads((out / "md_point_00" / folder.name / "done.json").read_text())
+        a, b = _frames(folder / "production.dump"), _frames(out / "md_point_00" / folder.name / "production.dump")
+        assert [step for step, _ in b] == [step for step, _ in a], folder.name      # every frame once
+        kept = record["resumed_from_step"] if record["resumed"] else a[-1][0]
+        assert [f for f in b if f[0] <= kept] == [f for f in a if f[0] <= kept], folder.name
+        resumed += record["resumed"]
+    assert resumed >= 1, "no replica continued from a restart: the test missed its case"
 
 
 @pytest.mark.parametrize("engine", _engines())

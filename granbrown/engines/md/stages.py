@@ -136,8 +136,10 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
     restarts = sorted(folder.glob(names.PRODUCTION_RESTARTS), key=_step_of)
     dump, history = folder / names.PRODUCTION_DUMP, folder / names.PRODUCTION_HISTORY
     start = time.perf_counter()
+    resumed_from = None
     if resume and restarts and (folder / names.GAS_RESTART).exists():
         latest = restarts[-1]
+        resumed_from = _step_of(latest)
         if is_unit_root():
             _trim_dump(dump, _step_of(latest))
             _trim_history(history, _step_of(latest))
@@ -161,8 +163,11 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
         _trim_history(history, setup.production_steps)
         for old in folder.glob(names.PRODUCTION_RESTARTS):
             old.unlink()
-    record = {"seed": seed, "gas_wall_s": mid - start, "production_wall_s": end - mid, "resumed": bool(
-        resume and restarts), "gas_check": gas_check, "production_check": prod_check, "setup": asdict(setup)}
+    # a continuation from a restart keeps the frames before it as written; LAMMPS rebuilds its
+    # neighbour lists on read_restart, so the trajectory after it departs at round-off
+    record = {"seed": seed, "gas_wall_s": mid - start, "production_wall_s": end - mid,
+              "resumed": resumed_from is not None, "resumed_from_step": resumed_from, "gas_check": gas_check,
+              "production_check": prod_check, "setup": asdict(setup)}
     if is_unit_root():
         done.write_text(json.dumps(record, default=float))
     return record
