@@ -189,7 +189,10 @@ def cost_record(projections, actual_wall_s, resumed=False):
             "points": [None if pr is None else pr.as_dict() for pr in projections]}
 
 
-def _duration(seconds):
+def duration(seconds):
+    """A wall time in the unit a person reads it in ("—" for none)."""
+    if not math.isfinite(seconds):
+        return "—"
     if seconds < 120:
         return f"{seconds:.3g} s"
     if seconds < 7200:
@@ -207,7 +210,7 @@ def describe(projections):
         if pr is None:
             continue
         errs = ", ".join(f"{_LABELS[k]} ±{pr.stderr[k]:.2g} ({100 * pr.relative[k]:.2g} %)" for k in pr.stderr)
-        lines.append(f"  point {i + 1}: {_duration(pr.wall_s)} projected ({pr.work:.3g} {pr.unit} at "
+        lines.append(f"  point {i + 1}: {duration(pr.wall_s)} projected ({pr.work:.3g} {pr.unit} at "
                      f"{pr.rate:.3g}/s), {pr.trajectories} trajectories" + (f"; expected {errs}" if errs else ""))
-    lines.append(f"  total: {_duration(sum(pr.wall_s for pr in known))} projected on this machine")
+    lines.append(f"  total: {duration(sum(pr.wall_s for pr in known))} projected on this machine")
     return "\n".join(lines)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from . import theory
 from .api import run_quietly
+from .engines.gas_tracers import without_momentum_share
 from .parameters import Parameters
 
 Z = 4.0
@@ -114,8 +115,8 @@ def edmd_against_dsmc(gas_particles=400, tracers=2, replicas=60):
                              observe=("temperature_ratio", "msd"))).points[0]
     name = (f"edmd ({gas_particles} disks × {tracers} tracers × {replicas}, momentum share {share:.3f} divided out) "
             "against dsmc at the measured ε, Fig. 7 point")
-    T, dT = (v / (1 - share) for v in md.scalar("temperature_ratio_plateau"))
-    msd, dmsd = (v / (1 - share) ** 2 for v in (md.series["msd_reduced"][-1], md.series["msd_reduced_stderr"][-1]))
+    T, dT = without_momentum_share(md, "temperature", *md.scalar("temperature_ratio_plateau"))
+    msd, dmsd = without_momentum_share(md, "msd", md.series["msd_reduced"][-1], md.series["msd_reduced_stderr"][-1])
     return [Check(name, "T∞/T_g", T, dT, *ref.scalar("temperature_ratio_plateau"), "dsmc (10⁵)"),
             Check(name, f"MSD(t* = {t[-1]:.2f})", msd, dmsd, ref.series["msd_reduced"][-1],
                   ref.series["msd_reduced_stderr"][-1], "dsmc (10⁵)")]
@@ -127,7 +128,7 @@ def edmd_dense_against_theory(solid_fraction=0.1, replicas=60, tracers=10):
                             {"gas_particles": 3025, "tracers": tracers, "replicas": replicas},
                             observe=("temperature_ratio", "msd"))).points[0]
     name = f"edmd at φ = {solid_fraction:g} (3025 disks, {tracers * replicas} trajectories) against theory at the measured ε"
-    T, dT = (v / (1 - pt.scalars["momentum_share"]) for v in pt.scalar("temperature_ratio_plateau"))
+    T, dT = without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_plateau"))
     why = "correlated collisions and HCS vortices, beyond Boltzmann–Lorentz and Enskog (docs/beyond_boltzmann.md)"
     return [Check(name, "T∞/T_g", T, dT, pt.theory["temperature_ratio_sonine"], reference_name="finite-Δ Sonine",
                   known=why, allowance=math.inf)]

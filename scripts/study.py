@@ -30,7 +30,7 @@ from granbrown.engines.edmd import kernel as K, replica as R  # noqa: E402
 from analysis.observables import reduced_fourth_moment  # noqa: E402
 from studies import accuracy_cost  # noqa: E402
 from granbrown.engines.edmd.engine import EDMDEngine, replica_cooling_rate  # noqa: E402
-from granbrown.engines.gas_tracers import tracer_gas_density  # noqa: E402
+from granbrown.engines.gas_tracers import tracer_gas_density, without_momentum_share  # noqa: E402
 from granbrown.engines.edmd.layout import TRACER, V  # noqa: E402
 from granbrown.parameters import Parameters  # noqa: E402
 from granbrown.results import write_rows  # noqa: E402
@@ -175,6 +175,8 @@ def many_tracers(args):
 
     scal = pt.scalar("temperature_ratio_plateau")
     dscal = dsmc.scalar("temperature_ratio_plateau")
+    T_share_out, = without_momentum_share(pt, "temperature", scal[0])
+    msd_share_out, = without_momentum_share(pt, "msd", msd[-1])
     son = pt.theory["temperature_ratio_sonine"]
     last = -1
     c = pt.counters
@@ -216,17 +218,17 @@ def many_tracers(args):
         "",
         "| quantity | edmd | edmd ÷ (1 − M/M_tot)ᵏ | DSMC | finite-Δ Sonine | FP |",
         "|---|---|---|---|---|---|",
-        f"| T∞/T_g (plateau, t* ≥ t*max/2) | {scal[0]:.4f} ± {scal[1]:.4f} | {scal[0] / (1 - share):.4f} | "
+        f"| T∞/T_g (plateau, t* ≥ t*max/2) | {scal[0]:.4f} ± {scal[1]:.4f} | {T_share_out:.4f} | "
         f"{dscal[0]:.4f} ± {dscal[1]:.4f} | {son:.4f} | {pt.theory['temperature_ratio_fp']:.4f} |",
-        f"| MSD(t* = {t[last]:.2f}) | {msd[last]:.3f} ± {dmsd[last]:.3f} | {msd[last] / (1 - share) ** 2:.3f} | "
+        f"| MSD(t* = {t[last]:.2f}) | {msd[last]:.3f} ± {dmsd[last]:.3f} | {msd_share_out:.3f} | "
         f"{dsmc.series['msd_reduced'][last]:.3f} ± "
         f"{dsmc.series['msd_reduced_stderr'][last]:.3f} | | Eq. (2.26) {eq226[last]:.3f} |",
         "",
         f"Deviations: T∞/T_g edmd − DSMC = {(scal[0] - dscal[0]) / math.hypot(scal[1], dscal[1]):+.1f}σ "
-        f"(with the momentum share: {(scal[0] / (1 - share) - dscal[0]) / math.hypot(scal[1], dscal[1]):+.1f}σ), "
+        f"(with the momentum share: {(T_share_out - dscal[0]) / math.hypot(scal[1], dscal[1]):+.1f}σ), "
         f"edmd − finite-Δ Sonine = {(scal[0] - son) / scal[1]:+.1f}σ; "
         f"MSD edmd − DSMC = {(msd[last] - dsmc.series['msd_reduced'][last]) / math.hypot(dmsd[last], dsmc.series['msd_reduced_stderr'][last]):+.1f}σ "
-        f"(with the momentum share: {(msd[last] / (1 - share) ** 2 - dsmc.series['msd_reduced'][last]) / math.hypot(dmsd[last], dsmc.series['msd_reduced_stderr'][last]):+.1f}σ). "
+        f"(with the momentum share: {(msd_share_out - dsmc.series['msd_reduced'][last]) / math.hypot(dmsd[last], dsmc.series['msd_reduced_stderr'][last]):+.1f}σ). "
         "k = 1 for the temperature and 2 for the MSD: with zero total momentum a tracer moves 1 − M/M_tot times its "
         "coordinate relative to the rest of the system, whose motion is that of an unbounded gas.",
         "",
@@ -271,16 +273,13 @@ def _beyond_point(runs, phi, n, alpha_g, trajectories, seed):
     pt = res.points[0]
     p = Parameters(**pt.parameters)
     pm = theory.at_epsilon(p, pt.scalars["epsilon_measured"])
-    msd, dmsd = (v / (1 - pt.scalars["momentum_share"]) ** 2
-                 for v in (pt.series["msd_reduced"][-1], pt.series["msd_reduced_stderr"][-1]))
+    msd, dmsd = without_momentum_share(pt, "msd", pt.series["msd_reduced"][-1], pt.series["msd_reduced_stderr"][-1])
     eq226 = float(theory.msd_reduced(pt.series["t_star"][-1], pm))
-    share = pt.scalars["momentum_share"]                  # zero total momentum: T lowered by M/M_tot (exact in
-    T, dT = (v / (1 - share) for v in pt.scalar("temperature_ratio_plateau"))     # equilibrium), divided out
-    Tl, dTl = (v / (1 - share) for v in pt.scalar("temperature_ratio_local_plateau"))
+    share = pt.scalars["momentum_share"]
+    T, dT = without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_plateau"))
+    Tl, dTl = without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_local_plateau"))
     Tf, dTf = pt.scalar("flow_temperature_ratio_plateau")
-    # zero total momentum: the tracer moves (1 − M/M_tot) times the relative coordinate of tracer and
-    # rest, which diffuses as in an infinite gas, so the MSD and D* carry (1 − M/M_tot)² (docs/beyond_boltzmann.md)
-    D, dD = (v / (1 - share) ** 2 for v in pt.scalar("reduced_diffusion"))
+    D, dD = without_momentum_share(pt, "diffusion", *pt.scalar("reduced_diffusion"))
     ref_T = pt.theory["temperature_ratio_sonine"]
     ref_D = pt.theory["reduced_diffusion_maxwell"]
     n_density = theory.hydrodynamics.number_density(phi)

@@ -1,5 +1,6 @@
 """Helpers and fixtures every test module shares."""
 import importlib.util
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,6 +31,12 @@ def run_points(data, out, resume=False):
     """Run a scene (dict, path or Scene) through the library entry point, quietly and without
     the report; returns its points (series as numpy arrays)."""
     return granbrown.run_scene(data, out=out, progress=False, resume=resume, report=False).points
+
+
+def dump_frames(path):
+    """A LAMMPS text dump as (step, the frame's text) in file order: for byte-level comparisons."""
+    text = Path(path).read_text().split("ITEM: TIMESTEP\n")[1:]
+    return [(int(f.split("\n", 1)[0]), f) for f in text]
 
 
 def write_dump(path, steps, positions, velocities, box=1000.0, types=None, truncate_last=False):

@@ -5,13 +5,12 @@ import math
 import subprocess
 import sys
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from analysis.dumps import read_thermo
-from conftest import Z, requires_lammps, run_points
+from conftest import Z, dump_frames, requires_lammps, run_points
 from granbrown import plan as pl, scene as sc, theory
 from granbrown.engines.md import fidelity, names, stages
 from granbrown.engines.gas_tracers import BACKFLOW_WARN
@@ -265,11 +264,6 @@ setup = stages.MDSetup(gas_particles=300, solid_fraction=0.05, tracers=3, tracer
 """
 
 
-def _frames(path):
-    text = Path(path).read_text().split("ITEM: TIMESTEP\n")[1:]
-    return [(int(f.split("\n", 1)[0]), f) for f in text]
-
-
 def test_kill_minus_9_then_resume_loses_and_duplicates_no_frame(tmp_path):
     import signal
     import time as _time
@@ -289,7 +283,7 @@ def test_kill_minus_9_then_resume_loses_and_duplicates_no_frame(tmp_path):
     latest = max(int(f.name.split(".")[1]) for f in cut.glob("production.*.restart"))
     record = stages.run_replica(env["setup"], cut, seed=9, resume=True)
     assert record["resumed"]
-    a, b = _frames(ref / names.PRODUCTION_DUMP), _frames(cut / names.PRODUCTION_DUMP)
+    a, b = dump_frames(ref / names.PRODUCTION_DUMP), dump_frames(cut / names.PRODUCTION_DUMP)
     assert [s for s, _ in a] == [s for s, _ in b]                       # same steps, none lost, none twice
     assert all(fa == fb for (s, fa), (_, fb) in zip(a, b) if s <= latest)   # before the restart: as written
     hist = read_thermo(cut / names.PRODUCTION_HISTORY)[names.STEP]

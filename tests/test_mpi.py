@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import Z, requires_lammps
+from conftest import Z, dump_frames, requires_lammps
 
 MPIEXEC = Path(sys.executable).parent / "mpiexec"
 pytestmark = pytest.mark.skipif(not MPIEXEC.exists(), reason="no mpiexec (the mpich wheel) in this environment")
@@ -123,12 +123,10 @@ def serial_runs(tmp_path_factory):
             folder = tmp_path_factory.mktemp(f"serial_{engine}")
             scene = _scene(folder, engine)
             cache[engine] = scene, _serial(scene, folder / "out")
-            SERIAL_FOLDERS[engine] = folder / "out"
+            get.folders[engine] = folder / "out"
         return cache[engine]
+    get.folders = {}                # the serial runs' folders, for the tests that read their files
     return get
-
-
-SERIAL_FOLDERS = {}
 
 
 @pytest.mark.parametrize("engine", _engines())
@@ -189,7 +187,7 @@ def test_a_killed_rank_leaves_a_run_that_resumes_without_loss_or_repeat(serial_r
     again = _run(2, scene, out, "--resume")
     assert again.returncode == 0, again.stderr[-2000:]
     if engine == "md":
-        _assert_md_frames_kept(out, SERIAL_FOLDERS["md"], reference)
+        _assert_md_frames_kept(out, serial_runs.folders["md"], reference)
     else:
         assert _numbers(out) == reference               # the full count, nothing run twice
 
@@ -201,10 +199,6 @@ def _ready_to_kill(out, engine):
         return False
     return engine != "md" or any(not (r / "done.json").exists() and list(r.glob("production.*.restart"))
                                  for r in out.glob("md_point_00/replica_*"))
-
-
-def _frames(dump):
-    return [(int(f.split("\n", 1)[0]), f) for f in dump.read_text().split("ITEM: TIMESTEP\n")[1:]]
 
 
 def _assert_md_frames_kept(out, serial, reference):
@@ -221,7 +215,7 @@ def _assert_md_frames_kept(out, serial, reference):
     assert replicas and len(replicas) == len(list((out / "md_point_00").glob("replica_*/done.json")))
     for folder in replicas:
         record = json.loads((out / "md_point_00" / folder.name / "done.json").read_text())
-        a, b = _frames(folder / "production.dump"), _frames(out / "md_point_00" / folder.name / "production.dump")
+        a, b = dump_frames(folder / "production.dump"), dump_frames(out / "md_point_00" / folder.name / "production.dump")
         assert [step for step, _ in b] == [step for step, _ in a], folder.name      # every frame once
         kept = record["resumed_from_step"] if record["resumed"] else a[-1][0]
         assert [f for f in b if f[0] <= kept] == [f for f in a if f[0] <= kept], folder.name

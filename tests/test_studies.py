@@ -8,7 +8,7 @@ from studies.accuracy_cost import guide  # noqa: E402
 
 
 def _row(engine, setting, wall, error, stderr, ref_stderr=0.0, d_error=math.nan, d_stderr=math.nan):
-    return {"engine_panel": engine, "family": engine, "setting": setting, "wall_s": wall,
+    return {"engine": engine, "family": engine, "setting": setting, "wall_s": wall,
             "T_rel_error": error, "T_rel_stderr": stderr, "T_ref_rel_stderr": ref_stderr,
             "D_rel_error": d_error, "D_rel_stderr": d_stderr, "D_ref_rel_stderr": 0.0}
 

@@ -58,6 +58,19 @@ def tracer_gas_density(p, options):
     return number_density(p.solid_fraction, p.dimension) * (n - k) / n
 
 
+#: with zero total momentum a tracer moves (1 − s) times its coordinate relative to the rest of a
+#: finite gas (s = M/M_tot, the results' momentum_share), which moves as an unbounded gas: its
+#: temperature carries (1 − s) (exact in equilibrium), its MSD and D* (1 − s)² (docs/beyond_boltzmann.md)
+MOMENTUM_SHARE_POWER = {"temperature": 1, "msd": 2, "diffusion": 2}
+
+
+def without_momentum_share(point, quantity, *values):
+    """values (of `quantity`: temperature, msd or diffusion) with the point's finite-gas momentum
+    share divided out; unchanged for a point that reports none."""
+    share = point.scalars.get("momentum_share", 0.0)
+    return tuple(v / (1 - share) ** MOMENTUM_SHARE_POWER[quantity] for v in values)
+
+
 def replica_seed(scene_seed, point, replica):
     return scene_seed * SEED_PER_SCENE + SEED_PER_POINT * point + replica + 1
 

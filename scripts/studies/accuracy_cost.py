@@ -32,7 +32,9 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: 
 import numpy as np  # noqa: E402
 
 import granbrown  # noqa: E402
-from granbrown.cost import apply_target, project_scene  # noqa: E402
+from granbrown.cost import apply_target, duration, project_scene  # noqa: E402
+from granbrown.engines.base import replicas_at_once  # noqa: E402
+from granbrown.engines.gas_tracers import without_momentum_share  # noqa: E402
 from granbrown.results import Results, write_rows  # noqa: E402
 
 QUANTITIES = ["temperature_ratio", "msd", "diffusion"]
@@ -169,21 +171,19 @@ def run_case(case: Case, runs: Path) -> Results:
 def wall_time(res: Results) -> float:
     """The run's wall time; for a run that was resumed (the many-tracers production), its
     replicas' core time over the workers that ran them."""
-    cost = res.data.get("cost", {})
-    if cost.get("resumed"):
-        c = res.points[0].counters
-        return c["wall_s"] / res.data["plan"].get("workers", 2)
+    if res.data.get("cost", {}).get("resumed"):
+        scene = res.data["scene"]
+        return res.points[0].counters["wall_s"] / replicas_at_once(scene[scene["engine"]]["workers"])
     return res.wall_time
 
 
 def _scalars(pt, share_out):
     """(T, dT, D, dD) with the finite-gas momentum share divided out when asked."""
-    share = pt.scalars.get("momentum_share", 0.0) if share_out else 0.0
-    T, dT = (v / (1 - share) for v in pt.scalar("temperature_ratio_plateau"))
-    if "reduced_diffusion" in pt.scalars:
-        D, dD = (v / (1 - share) ** 2 for v in pt.scalar("reduced_diffusion"))
-    else:
-        D = dD = math.nan
+    T, dT = pt.scalar("temperature_ratio_plateau")
+    D, dD = pt.scalar("reduced_diffusion") if "reduced_diffusion" in pt.scalars else (math.nan, math.nan)
+    if share_out:
+        T, dT = without_momentum_share(pt, "temperature", T, dT)
+        D, dD = without_momentum_share(pt, "diffusion", D, dD)
     return T, dT, D, dD
 
 
@@ -233,7 +233,7 @@ def plot(rows, engine, path, title, anchor, floor=None):
     """|relative error| and the standard error against wall time, log-log, each family in cost
     order. Where |error| follows the standard error the run is limited by statistics (both fall
     as 1/√cost, the dotted line); where it stays above, by the method's bias."""
-    sel_rows = [r for r in rows if r["engine_panel"] == engine]
+    sel_rows = [r for r in rows if r["engine"] == engine]
     fig, axes = plt.subplots(1, 2, figsize=(12, 5.0))
     for ax, q, name in ((axes[0], "T", "$T_\\infty/T_g$"), (axes[1], "D", "$D^*$")):
         families = list(dict.fromkeys(r["family"] for r in sel_rows))
@@ -244,7 +244,7 @@ def plot(rows, engine, path, title, anchor, floor=None):
                 continue
             x = np.array([r["wall_s"] for r in sel])
             err = np.abs([r[f"{q}_rel_error"] for r in sel])
-            sig = np.hypot([r[f"{q}_rel_stderr"] for r in sel], [r[f"{q}_ref_rel_stderr"] for r in sel])
+            sig = [_check_stderr(r, q) for r in sel]
             marker = "os^vDP*Xhp"[j % 10]
             ax.plot(x, err, marker + "-", ms=6, color=f"C{j}", lw=1.2, label=f"{fam}: |error|")
             ax.plot(x, sig, marker + "--", ms=5, mfc="none", color=f"C{j}", lw=0.7, alpha=0.8)
@@ -290,13 +290,13 @@ def guide(rows, q, target):
     check, and no other quantity of the setting off by more than 3σ), scaled by statistics alone to the target: wall × (σ/target)². Returns
     (engine, setting, projected wall, checked-to) rows; checked-to is 2σ of the check."""
     out = []
-    for engine in dict.fromkeys(r["engine_panel"] for r in rows):
+    for engine in dict.fromkeys(r["engine"] for r in rows):
         candidates = []
         for r in rows:
             e, s = r[f"{q}_rel_error"], r[f"{q}_rel_stderr"]
-            if r["engine_panel"] != engine or not math.isfinite(e):
+            if r["engine"] != engine or not math.isfinite(e):
                 continue
-            check = 2 * math.hypot(s, r[f"{q}_ref_rel_stderr"])
+            check = 2 * _check_stderr(r, q)
             if abs(e) > check or any(_resolved(r, other) for other in "TD"):
                 continue                            # a bias is resolved (in either quantity): not a candidate
             candidates.append((engine, f"{r['family']}: {r['setting']}", r["wall_s"] * (s / target) ** 2, check))
@@ -314,12 +314,11 @@ def resolved_biases(rows, engine, z=3.0):
     """One sentence: the settings whose error exceeds z standard errors of their check."""
     found = []
     for r in rows:
-        if r["engine_panel"] != engine:
+        if r["engine"] != engine:
             continue
         for q, name in (("T", "T∞/T_g"), ("D", "D*")):
-            e = r[f"{q}_rel_error"]
-            s = math.hypot(r[f"{q}_rel_stderr"], r[f"{q}_ref_rel_stderr"])
-            if math.isfinite(e) and abs(e) > z * s:
+            if _resolved(r, q, z):
+                e, s = r[f"{q}_rel_error"], _check_stderr(r, q)
                 found.append(f"{r['family']} {r['setting']}: {name} {100 * e:+.2f} ± {100 * s:.2f} % "
                              f"({e / s:+.1f}σ)")
     if not found:
@@ -327,14 +326,19 @@ def resolved_biases(rows, engine, z=3.0):
     return f"Biases resolved (|error| > {z:g}σ): " + "; ".join(found) + "."
 
 
+def _check_stderr(r, q):
+    """The standard error of a point's relative error: its own and its reference's."""
+    return math.hypot(r[f"{q}_rel_stderr"], r[f"{q}_ref_rel_stderr"])
+
+
 def _resolved(r, q, z=3.0):
-    e, s = r[f"{q}_rel_error"], math.hypot(r[f"{q}_rel_stderr"], r[f"{q}_ref_rel_stderr"])
-    return math.isfinite(e) and abs(e) > z * s
+    e = r[f"{q}_rel_error"]
+    return math.isfinite(e) and abs(e) > z * _check_stderr(r, q)
 
 
 def summary(rows, engine):
     """The page's reading of one engine's points, from the numbers."""
-    sel = [r for r in rows if r["engine_panel"] == engine]
+    sel = [r for r in rows if r["engine"] == engine]
     lines = []
     for fam in dict.fromkeys(r["family"] for r in sel if "fixed-step" in r["family"]):
         pts = sorted((r for r in sel if r["family"] == fam), key=lambda r: -float(r["setting"]))
@@ -349,18 +353,6 @@ def summary(rows, engine):
         dD = np.nanmedian([r["D_rel_stderr"] for r in sel])
         lines.append(f"Median standard error over these points: ±{100 * dT:.2g} % on T∞/T_g, ±{100 * dD:.2g} % on D*.")
     return " ".join(lines)
-
-
-def _duration(s):
-    if not math.isfinite(s):
-        return "—"
-    if s < 120:
-        return f"{s:.3g} s"
-    if s < 7200:
-        return f"{s / 60:.3g} min"
-    if s < 2 * 86400:
-        return f"{s / 3600:.3g} h"
-    return f"{s / 86400:.3g} days"
 
 
 def md_paper_projection(q, target):
@@ -403,11 +395,11 @@ def write_page(out, rows, bl, cases_meta, command):
                         ("md", "accuracy_cost_md.png")):
         lines += [f"## {engine}", "", f"![{engine}]({fig})", "",
                   "| curve | setting | trajectories | wall | T∞/T_g error (%) | D* error (%) |", "|---|---|---|---|---|---|"]
-        for r in sorted((r for r in rows if r["engine_panel"] == engine), key=lambda r: (r["family"], r["wall_s"])):
-            d = (f"{100 * r['D_rel_error']:+.2f} ± {100 * math.hypot(r['D_rel_stderr'], r['D_ref_rel_stderr']):.2f}"
+        for r in sorted((r for r in rows if r["engine"] == engine), key=lambda r: (r["family"], r["wall_s"])):
+            d = (f"{100 * r['D_rel_error']:+.2f} ± {100 * _check_stderr(r, 'D'):.2f}"
                  if math.isfinite(r["D_rel_error"]) else "—")
-            lines.append(f"| {r['family']} | {r['setting']} | {r['trajectories']} | {_duration(r['wall_s'])} | "
-                         f"{100 * r['T_rel_error']:+.3f} ± {100 * math.hypot(r['T_rel_stderr'], r['T_ref_rel_stderr']):.3f}"
+            lines.append(f"| {r['family']} | {r['setting']} | {r['trajectories']} | {duration(r['wall_s'])} | "
+                         f"{100 * r['T_rel_error']:+.3f} ± {100 * _check_stderr(r, 'T'):.3f}"
                          f" | {d} |")
         lines += ["", cases_meta.get(engine, ""), "", resolved_biases(rows, engine), "", summary(rows, engine), ""]
     lines += ["## Guide: the cheapest way to a target error", "",
@@ -432,7 +424,7 @@ def write_page(out, rows, bl, cases_meta, command):
                 entries.append(("theory", f"finite-Δ {'Sonine' if q == 'T' else 'Maxwell'}, "
                                 f"{100 * theory_bias:.2g} ± {100 * ref_rel:.2g} % from the reference", 1e-3,
                                 theory_bias + 2 * ref_rel))
-            entries += [e for e in guide(rows, q, t)]
+            entries += guide(rows, q, t)
             entries.append(("md at the paper's point", "cost model: fig7-md-paper, α = 0.9 (`granbrown show`)",
                             md_paper_projection(q, t), math.nan))
             fastest = min((e for e in entries if math.isfinite(e[2]) and not e[0].startswith("md at")
@@ -440,7 +432,7 @@ def write_page(out, rows, bl, cases_meta, command):
             for e in entries:
                 engine, setting, cost, check = e
                 bold = "**" if e is fastest else ""
-                lines.append(f"| {100 * t:g} % | {bold}{engine}{bold} | {setting} | {bold}{_duration(cost)}{bold} | "
+                lines.append(f"| {100 * t:g} % | {bold}{engine}{bold} | {setting} | {bold}{duration(cost)}{bold} | "
                              + (f"{100 * check:.2g} %" if math.isfinite(check) else "—") + " |")
         lines.append("")
     lines += ["Data: [accuracy_cost.csv](accuracy_cost.csv)."]
@@ -461,18 +453,17 @@ def run(args):
     rows = []
     for case in dsmc_cases(args.quick) + edmd_cases(args.quick) + md:
         r = row(case, run_case(case, runs), refs)
-        r["engine_panel"] = case.engine
         rows.append(r)
         print(f"{r['family']:44s} {r['setting']:>8s} {r['wall_s']:8.1f} s  T {100 * r['T_rel_error']:+.3f} ± "
               f"{100 * r['T_rel_stderr']:.3f} %  D* {100 * r['D_rel_error']:+.2f} ± {100 * r['D_rel_stderr']:.2f} %",
               flush=True)
     many = Path(args.runs) / "many_tracers" / "results.json"
     if many.is_file():                              # the 10^5-trajectory production, if it was run here
-        case = Case("edmd", EDMD_ANCHOR, "R=667", {"name": "many_tracers"}, "bl")
-        r = row(case, Results.load(many.parent), refs)
-        r["engine_panel"] = "edmd"
-        rows.append(r)
-    write_rows([{k: v for k, v in r.items() if k != "engine_panel"} for r in rows], out / "accuracy_cost.csv")
+        production = Results.load(many.parent)
+        case = Case("edmd", EDMD_ANCHOR, f"R={production.points[0].counters['replicas']}", {"name": "many_tracers"},
+                    "bl")
+        rows.append(row(case, production, refs))
+    write_rows(rows, out / "accuracy_cost.csv")
     bl = refs["bl"]
     floor = {"T": bl["dT"] / bl["T"], "D": bl["dD"] / bl["D"]}
     plot(rows, "dsmc", out / "accuracy_cost_dsmc.png",

@@ -141,8 +141,8 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
         latest = restarts[-1]
         resumed_from = _step_of(latest)
         if is_unit_root():
-            _trim_dump(dump, _step_of(latest))
-            _trim_history(history, _step_of(latest))
+            _trim_dump(dump, resumed_from)
+            _trim_history(history, resumed_from)
         gas_check = json.loads((folder / names.GAS_CHECK).read_text())
         mid = time.perf_counter()
         prod_check = run_stage("production", folder, names.lammps_vars(resume=1, resume_from=latest, **production),
