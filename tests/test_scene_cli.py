@@ -28,7 +28,12 @@ def test_every_builtin_scene_loads_and_plans():
     for name in names:
         s = sc.load(name)
         plan = pl.resolve(s).as_dict()
-        assert plan["simulated"] and plan["skipped"] is not None
+        assert plan["simulated"]
+        for pp in plan["points"]:           # every effect decided once, with its reason
+            on, off = pp["reasons"], pp["skipped"]
+            assert set(pp["simulated"]) == set(on) and not set(on) & set(off), name
+            assert set(pl.WORK_ITEMS) <= set(on) | set(off), name
+            assert all(isinstance(why, str) and why.strip() for why in (*on.values(), *off.values())), name
 
 
 def test_sweep_is_cartesian_product():
@@ -123,6 +128,27 @@ def test_run_writes_results_csv_and_figures(tmp_path):
     assert "temperature_ratio" not in point["series"]          # not asked for, not computed
     assert (tmp_path / "msd_reduced.png").stat().st_size > 10_000
     assert (tmp_path / "series_00.csv").read_text().count("\n") == 42
+
+
+def test_resume_after_a_changed_setting_is_refused_in_one_line(tmp_path, capsys):
+    scene = tmp_path / "r.toml"
+    scene.write_text('name = "r"\nengine = "dsmc"\n[system]\ndimension = 3\nmass_ratio = 0.01\nalpha = 0.5\n'
+                     'alpha_g = 0.99\n[run]\ntrajectories = 200\nt_star_max = 2.0\nsamples = 5\n'
+                     '[observe]\nquantities = ["temperature_ratio"]\n')
+    out = tmp_path / "out"
+    run = ["run", str(scene), "--out", str(out), "--quiet"]
+    assert main(run) == 0
+    chunk = out / "dsmc_point_00" / "chunk_0000.npz"
+    stamp = chunk.stat().st_mtime_ns
+    assert main([*run, "--resume"]) == 0 and chunk.stat().st_mtime_ns == stamp       # same settings: reused
+    for change in ("system.alpha=0.6", "run.seed=2", "run.samples=6"):
+        capsys.readouterr()
+        assert main([*run, "--resume", "--set", change]) == 2, change
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1, (change, err)
+        assert str(chunk) in err[0] and "other settings" in err[0] and "without --resume" in err[0] \
+            and "new --out" in err[0], (change, err)
+    assert chunk.stat().st_mtime_ns == stamp
 
 
 def test_report_regenerates_figures_and_table(tmp_path):

@@ -46,8 +46,15 @@ BACKFLOW_WARN = 0.01
 HCS_LIMIT = 3.0
 
 
-#: seeds: replica r of point i in a scene with run.seed = s
-SEED_PER_SCENE, SEED_PER_POINT = 100003, 1000
+#: seeds (replica_seed): LAMMPS's Marsaglia generator (create_atoms, velocity, set type/subset) takes
+#: a seed in [1, 900 000 000] (src/random_mars.cpp), and a replica's tracers take
+#: their seed up to SEED_HEADROOM above its gas seed (md.names.TRACER_SEED_OFFSET, odd); gas seeds are
+#: odd, so tracer seeds are even and no gas seed of a run is any tracer seed of it
+SEED_HEADROOM = 8191
+SEED_MAX = 900_000_000
+#: distinct (point, replica) pairs one run can seed, each with its own seed
+SEED_UNITS = (SEED_MAX - SEED_HEADROOM) // 2
+_SEED_BITS = 30                 # the keyed permutation runs on 2^30 ≥ SEED_UNITS values
 
 
 def tracer_gas_density(p, options):
@@ -64,6 +71,20 @@ def tracer_gas_density(p, options):
 MOMENTUM_SHARE_POWER = {"temperature": 1, "msd": 2, "diffusion": 2}
 
 
+def momentum_share(p, options):
+    """M/((N − K) m_g + K M): with the total momentum 0, a tracer's ⟨Mv²⟩/d is T(1 − share) in
+    equilibrium (K of the N disks are the tracers)."""
+    mass = 1 / p.mass_ratio
+    return mass / (options["gas_particles"] - options["tracers"] + options["tracers"] * mass)
+
+
+def plan_finite_gas_momentum(pp, p, options):
+    share = momentum_share(p, options)
+    pp.on("finite_gas_momentum", f"total momentum 0 in a finite gas: each tracer carries {100 * share:.2g} % of "
+                                 "the mass, which lowers its kinetic temperature by that fraction in equilibrium "
+                                 "(momentum_share in the results)")
+
+
 def without_momentum_share(point, quantity, *values):
     """values (of `quantity`: temperature, msd or diffusion) with the point's finite-gas momentum
     share divided out; unchanged for a point that reports none."""
@@ -72,7 +93,81 @@ def without_momentum_share(point, quantity, *values):
 
 
 def replica_seed(scene_seed, point, replica):
-    return scene_seed * SEED_PER_SCENE + SEED_PER_POINT * point + replica + 1
+    """The seed of replica `replica` of point `point` in a run with run.seed = scene_seed: odd, in
+    [1, SEED_MAX − SEED_HEADROOM], and one-to-one in (point, replica) for any number of points and
+    replicas that fit SEED_UNITS, so no two replicas of one run ever share a stream. (point, replica)
+    is paired into one index (Cantor), which a permutation keyed by the scene seed (a Feistel network
+    with keys from numpy's SeedSequence, cycle-walked into SEED_UNITS) scatters, so that neighbouring
+    replicas do not get neighbouring seeds."""
+    point, replica = int(point), int(replica)
+    if point < 0 or replica < 0:
+        raise ValueError(f"point and replica must be >= 0; got {point}, {replica}")
+    u = (point + replica) * (point + replica + 1) // 2 + replica
+    if u >= SEED_UNITS:
+        raise SceneError(f"replica {replica} of point {point} is beyond the {SEED_UNITS} distinct seeds a run "
+                         "has; ask for fewer replicas or points")
+    keys = [int(k) for k in np.random.SeedSequence(int(scene_seed)).generate_state(4, np.uint32)]
+    x = _feistel(u, keys)
+    while x >= SEED_UNITS:          # cycle-walking keeps the permutation one-to-one on [0, SEED_UNITS)
+        x = _feistel(x, keys)
+    return 2 * x + 1
+
+
+#: today's edmd seeds s·100003 + 1000p + r + 1, one-to-one for replica r < 1000 of point p < 100
+#: (the runs the docs quote were seeded so); beyond that a replica's seed starts at 2^40
+LEGACY_PER_SCENE, LEGACY_PER_POINT, LEGACY_POINTS = 100003, 1000, 100
+_EXTENDED = 1 << 40
+
+
+def stream_seed(scene_seed, point, replica):
+    """The 64-bit seed of an edmd replica (numba streams and numpy generators, no LAMMPS range):
+    today's value where it never collided (replica < 1000, point < 100), else
+    2^40·(scene_seed + 1) + the Cantor index of (point, replica), above every value of the first
+    kind. One-to-one in (point, replica) within a run."""
+    point, replica, scene_seed = int(point), int(replica), int(scene_seed)
+    if point < 0 or replica < 0:
+        raise ValueError(f"point and replica must be >= 0; got {point}, {replica}")
+    if replica < LEGACY_PER_POINT and point < LEGACY_POINTS and scene_seed * LEGACY_PER_SCENE < _EXTENDED // 2:
+        return scene_seed * LEGACY_PER_SCENE + LEGACY_PER_POINT * point + replica + 1
+    return _EXTENDED * (scene_seed + 1) + (point + replica) * (point + replica + 1) // 2 + replica
+
+
+def _feistel(x, keys):
+    """A permutation of [0, 2^_SEED_BITS) keyed by `keys` (one per round)."""
+    half = _SEED_BITS // 2
+    mask = (1 << half) - 1
+    left, right = x >> half, x & mask
+    for k in keys:
+        h = ((right ^ k) * 0x45D9F3B) & 0xFFFFFFFF
+        h = ((h ^ (h >> 16)) * 0x45D9F3B) & 0xFFFFFFFF
+        left, right = right, left ^ ((h ^ (h >> 16)) & mask)
+    return (left << half) | right
+
+
+#: the measured ε replaces the nominal one only when the cooling fit resolves it: its standard
+#: error at most this fraction of ε (of the larger of the nominal and the fitted value)
+EPSILON_RESOLUTION = 0.05
+
+
+def choose_epsilon(pp, nominal, fit, fit_err):
+    """(ε for t* and the theory, "measured" or "nominal"), with the plan entry that says which and why.
+    The fit is used when its standard error is at most EPSILON_RESOLUTION of ε; otherwise it is noise
+    (a short run) and the nominal ε (Sonine, Enskog, without the tracers' own dissipation) is used."""
+    scale = max(abs(nominal), abs(fit))
+    resolved = math.isfinite(fit_err) and fit_err <= EPSILON_RESOLUTION * scale
+    if resolved and fit >= 1:
+        pp.off("measured_epsilon", f"the cooling fit gives epsilon = {fit:.4g} +- {fit_err:.2g} >= 1 (the tracers' "
+                                   "own dissipation?), where t* does not exist: t* and the theory use the nominal "
+                                   f"epsilon = {nominal:.5g}; fewer or lighter tracers")
+        return nominal, "nominal"
+    if resolved:
+        pp.on("measured_epsilon", f"epsilon = {fit:.5g} +- {fit_err:.2g} from the gas's cooling rate (nominal "
+                                  f"{nominal:.5g}): t* and the theory at the measured value")
+        return fit, "measured"
+    pp.off("measured_epsilon", f"the cooling fit gives epsilon = {fit:.4g} +- {fit_err:.2g}, not resolved to "
+                               f"{100 * EPSILON_RESOLUTION:g} %: t* and the theory use the nominal epsilon = "
+                               f"{nominal:.5g} (a longer run, more replicas or more gas particles resolve it)")
+    return nominal, "nominal"
 
 
 def ignored_run_keys(engine):

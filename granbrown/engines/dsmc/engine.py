@@ -12,13 +12,14 @@ import numpy as np
 from analysis import observables as obs
 from analysis.ensemble import tracer_series
 from ... import theory
-from ...errors import GranbrownError, SceneError
+from ...errors import SceneError
 from ...parallel import distribute, threads_per_rank, world
 from ...progress import progress
 from ...validation import is_in, is_integer, is_one_of, is_positive
 from ..base import Engine, PointResult, Work
-from ..checkpoints import fingerprint, save_npz
+from ..checkpoints import check_fingerprint, fingerprint, save_npz
 from . import batches, kernel
+from .rng import point_seed
 
 class DSMCEngine(Engine):
     name = "dsmc"
@@ -104,8 +105,8 @@ class DSMCEngine(Engine):
     # A unit is a chunk of `checkpoint_batches` batches, saved on its own: the chunks a run
     # finished are kept however it stopped, and any number of MPI ranks can share the rest.
 
-    def _fingerprint(self, index):
-        return fingerprint({"scene": self.scene.to_dict(), "point": index})
+    def _fingerprint(self, index, stream_key):
+        return fingerprint({"scene": self.scene.to_dict(), "point": index, "stream_key": int(stream_key)})
 
     def _chunk_path(self, index, chunk):
         return Path(self.out_dir) / f"dsmc_point_{index:02d}" / f"chunk_{chunk:04d}.npz"
@@ -118,9 +119,10 @@ class DSMCEngine(Engine):
         bounds = batches.batch_bounds(n_traj, n_batches)
         keep_speeds = "velocity_histogram" in pp
         size = o["checkpoint_batches"]
-        settings = self._fingerprint(index)
+        stream_key = point_seed(run["seed"], index)      # trajectory i's stream: (run.seed, point, i)
+        settings = self._fingerprint(index, stream_key)
         self._chunk_path(index, 0).parent.mkdir(parents=True, exist_ok=True)
-        units = [(c, (su, run["seed"], bounds, start, min(n_batches, start + size), keep_speeds,
+        units = [(c, (su, stream_key, bounds, start, min(n_batches, start + size), keep_speeds,
                       str(self._chunk_path(index, c)), settings, self.resume))
                  for c, start in enumerate(range(0, n_batches, size))]
         if world().size > 1:          # each rank's numba threads: its share of the node's cores
@@ -196,13 +198,12 @@ _CHUNK_ARRAYS = ("w2", "w4", "r2", "counters", "speeds")
 
 
 def _run_chunk(su, seed, bounds, first, last, keep_speeds, path, settings, resume):
-    """Batches [first, last) of a point, from their checkpoint when resuming, else run and saved."""
+    """Batches [first, last) of a point (seed: its point_seed), from their checkpoint when resuming,
+    else run and saved."""
     path = Path(path)
     if resume and path.exists():
         with np.load(path) as data:
-            if str(data["fingerprint"]) != settings:
-                raise GranbrownError(f"{path} belongs to another scene or settings; "
-                                     "remove it or run without --resume into another --out")
+            check_fingerprint(data["fingerprint"], settings, path, "dsmc chunk")
             return {k: data[k] for k in (*_CHUNK_ARRAYS, "first", "last", "wall")}
     start = time.perf_counter()
     sums, counters, speeds = batches.run_chunk(su, seed, bounds, first, last, keep_speeds)

@@ -1,7 +1,11 @@
 """Counter-seeded random streams for numba kernels: xoshiro256** seeded by splitmix64.
 
-Each trajectory owns a stream derived from (seed, trajectory index) only, so a result is
-bit-identical whatever the number of threads or the order in which trajectories run.
+Each trajectory owns a stream derived from (run seed, point, trajectory index) only: point_seed
+turns (run.seed, point) into one 64-bit key with numpy's SeedSequence (spawn key = the point),
+and seed_stream(state, key, index) gives trajectory `index` of that point its stream (one-to-one
+in the index for a key). So a result is bit-identical whatever the number of threads or the
+order in which trajectories run, and no two trajectories of a point share a stream (of two
+points, only if their 64-bit keys met: a 2^-64 chance per pair of trajectories).
 """
 import math
 
@@ -23,9 +27,18 @@ def _splitmix(z):
     return z, x ^ (x >> np.uint64(31))
 
 
+def point_seed(seed, point):
+    """The 64-bit stream key of point `point` of a run with run.seed = seed: the seed itself at
+    point 0 (today's streams, which the docs' single-point runs used), a SeedSequence spawn
+    beyond it (before, every point reused point 0's streams)."""
+    if int(point) == 0:
+        return np.uint64(int(seed))
+    return np.uint64(np.random.SeedSequence(int(seed), spawn_key=(int(point),)).generate_state(1, np.uint64)[0])
+
+
 @nb.njit
 def seed_stream(state, seed, index):
-    """Fill state[0:4] for trajectory `index` of run `seed`."""
+    """Fill state[0:4] for trajectory `index` of the point whose key is `seed` (point_seed)."""
     z, h = _splitmix(np.uint64(seed))
     z = h ^ (np.uint64(index) * _GOLDEN)
     for i in range(4):

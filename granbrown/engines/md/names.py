@@ -17,6 +17,7 @@ TRACER_TEMPERATURE = "v_Tt"
 CONTACTS = "c_ncontact"            # touching pairs, each counted twice (compute contact/atom)
 KINETIC_ENERGY = "v_ke"
 RESCALE_ENERGY = "v_added"         # energy fix temp/rescale has put back so far
+CENTRE_OF_MASS_VELOCITY = ("v_vcmx", "v_vcmy")   # of all atoms (production.in): zero to round-off
 
 # input files and what a replica folder holds
 GAS_INPUT = "gas_hcs.in"
@@ -33,8 +34,12 @@ DONE = "done.json"
 SKIN = 0.5                         # neighbor skin, in σ_g
 GAS_TEMPERATURE_SET = 1.0          # T_g(0), and the rescaling target
 MIN_DISTANCE = 0.9                 # production halts when two disks overlap by more than 10 % of σ
+#: |V_cm| / (T_g/m_g)^½ above this is not round-off: the tracers' momentum was not taken up by the gas
+MOMENTUM_ROUND_OFF = 1e-9
 
-# the tracers' own LAMMPS seed, beside a replica's gas seed (gas_tracers.replica_seed)
+# the tracers' own LAMMPS seed, beside a replica's gas seed (gas_tracers.replica_seed): odd and at most
+# gas_tracers.SEED_HEADROOM, so a tracer seed is even, at most gas_tracers.SEED_MAX (LAMMPS's limit), and
+# never any replica's gas seed (odd)
 TRACER_SEED_OFFSET = 7919
 
 

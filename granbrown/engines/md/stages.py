@@ -12,6 +12,7 @@ from analysis.observables import homogeneity
 from ...errors import MDError
 from ...parallel import is_unit_root, unit_comm
 from ...theory.hydrodynamics import box_length
+from ..checkpoints import check_fingerprint, fingerprint
 from ..gas_tracers import GasTracerSetup
 from . import names
 from .fidelity import ContactModel
@@ -114,17 +115,26 @@ def _trim_history(path: Path, last_step: int):
     path.write_text("".join(header + rows))
 
 
+def replica_fingerprint(setup: MDSetup, seed: int) -> str:
+    """What a finished or interrupted replica folder must match to be resumed: its set-up and seed."""
+    return fingerprint({"setup": asdict(setup), "seed": int(seed)})
+
+
 def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
     """Stage 1 (gas → HCS) and stages 2–3 (tracers, production) of one replica.
 
     With resume, a replica whose production was interrupted (even by kill -9) continues from
     its latest restart file: dump frames and history rows after it are dropped first, and
-    the continued run appends; frames before it are kept as written.
+    the continued run appends; frames before it are kept as written. A resume reuses only what
+    was written with the same set-up and seed (the fingerprint in done.json and gas_check.json).
     """
     folder.mkdir(parents=True, exist_ok=True)
     done = folder / names.DONE
+    settings = replica_fingerprint(setup, seed)
     if resume and done.exists():
-        return json.loads(done.read_text())
+        record = json.loads(done.read_text())
+        check_fingerprint(record.get("fingerprint"), settings, done, "md replica")
+        return record
     if done.exists() and is_unit_root():          # a new run over an old folder: this replica runs again
         done.unlink()
     common = setup.common_vars()
@@ -144,6 +154,7 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
             _trim_dump(dump, resumed_from)
             _trim_history(history, resumed_from)
         gas_check = json.loads((folder / names.GAS_CHECK).read_text())
+        check_fingerprint(gas_check.pop("fingerprint", None), settings, folder / names.GAS_CHECK, "md gas stage")
         mid = time.perf_counter()
         prod_check = run_stage("production", folder, names.lammps_vars(resume=1, resume_from=latest, **production),
                                names.PRODUCTION_INPUT)
@@ -154,7 +165,7 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
             setup.gas_particles, setup.solid_fraction, seed, setup.hcs_steps, folder / "gas", common, setup.start),
             names.GAS_INPUT)
         if is_unit_root():
-            (folder / names.GAS_CHECK).write_text(json.dumps(gas_check))
+            (folder / names.GAS_CHECK).write_text(json.dumps({**gas_check, "fingerprint": settings}))
         mid = time.perf_counter()
         prod_check = run_stage("production", folder, names.lammps_vars(**production), names.PRODUCTION_INPUT)
     end = time.perf_counter()
@@ -167,7 +178,7 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
     # neighbour lists on read_restart, so the trajectory after it departs at round-off
     record = {"seed": seed, "gas_wall_s": mid - start, "production_wall_s": end - mid,
               "resumed": resumed_from is not None, "resumed_from_step": resumed_from, "gas_check": gas_check,
-              "production_check": prod_check, "setup": asdict(setup)}
+              "production_check": prod_check, "setup": asdict(setup), "fingerprint": settings}
     if is_unit_root():
         done.write_text(json.dumps(record, default=float))
     return record
