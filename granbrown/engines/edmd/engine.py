@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -12,15 +13,17 @@ from analysis import observables as obs
 from analysis.dumps import Trajectory, per_atom_samples
 from analysis.ensemble import tracer_series
 from ... import theory
-from ...errors import GranbrownError, ParameterError, SceneError
+from ...errors import ParameterError, SceneError
 from ...progress import progress
 from ...theory.hydrodynamics import box_length, number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
 from ..base import Engine, PointResult, Work, replicas_at_once
-from ..checkpoints import fingerprint, save_npz
-from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, hcs_verdict, ignored_run_keys, plan_correlated_collisions,
-                           replica_seed, tracer_gas_density, tracer_observables, validate_tracers)
+from ..checkpoints import check_fingerprint, fingerprint, save_npz
+from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, hcs_verdict, ignored_run_keys,
+                           momentum_share, plan_correlated_collisions, plan_finite_gas_momentum, stream_seed,
+                           tracer_gas_density, tracer_observables, validate_tracers)
 from ..workers import run_replicas
+from .advice import run_with_advice
 from .dump import write_tracer_dump
 from .replica import EDMDSetup, run_replica
 
@@ -49,6 +52,16 @@ def cells_for(options, solid_fraction):
 
 #: most solid fraction a random insertion reaches reliably (d = 2; 3D: 0.3)
 MAX_SOLID_FRACTION = {2: 0.5, 3: 0.3}
+#: the local-flow observables are on only when the sampling noise of the 4-mode flow at a tracer,
+#: M⟨|u|²⟩_noise/(d T_g) = 8M/N_g (it is subtracted), is at most this fraction of T_g: beyond it the
+#: subtraction dominates the estimate (100 disks, M = 50: 4.0, and a 2-replica run reported
+#: T/T_g relative to the flow from −1.5 to +1.8 over six seeds, lab frame 0.4–1.2)
+LOCAL_FLOW_NOISE_MAX = 0.5
+
+
+def local_flow_noise(p, options):
+    """8M/N_g: the sampling noise M⟨|u|²⟩/(d T_g) of the 4-mode gas flow (with conjugates) at a tracer."""
+    return 8 / p.mass_ratio / (options["gas_particles"] - options["tracers"])
 
 
 class EDMDEngine(Engine):
@@ -93,29 +106,28 @@ class EDMDEngine(Engine):
         if "velocity_histogram" in pp:
             pp.on("velocity_histogram", "observable 'velocity_distribution' needs it: tracer speeds at the last "
                                         f"output, {o['histogram_bins']} bins to c = {o['histogram_max']:g}")
-        share = cls.momentum_share(p, o)
-        pp.on("finite_gas_momentum", f"total momentum 0 in a finite gas: each tracer carries {100 * share:.2g} % of "
-                                     "the mass, which lowers its kinetic temperature by that fraction in equilibrium "
-                                     "(momentum_share in the results)")
+        plan_finite_gas_momentum(pp, p, o)
         cells = cells_for(o, p.solid_fraction)
         pp.on("cell_grid", f"about {cells:g} gas particles per cell"
                            + (f" (auto: the faster size {'below' if cells == DILUTE_CELLS else 'from'} phi = "
                               f"{DILUTE_CELLS_BELOW:g})" if o["cell_particles"] == "auto" else ""))
-        if p.dimension == 2 and "tracer_temperature" in pp:
-            pp.on("local_flow", "T/T_g also relative to the gas flow of the 4 longest-wavelength modes (HCS vortices), "
-                                "and the temperature riding that flow would add (flow_temperature_ratio)")
-        else:
+        noise = local_flow_noise(p, o)
+        if p.dimension != 2 or "tracer_temperature" not in pp:
             pp.off("local_flow", "needs d = 2 and the tracer temperature")
+        elif noise > LOCAL_FLOW_NOISE_MAX:
+            pp.off("local_flow", f"not resolved in this gas: the 4-mode flow estimate's sampling noise is worth "
+                                 f"M<|u|^2>/(d T_g) = 8 M/N_g = {noise:.2g} of the tracer's T/T_g (above "
+                                 f"{LOCAL_FLOW_NOISE_MAX:g}); subtracting it leaves an estimate that noise swings "
+                                 "far below zero; needs edmd.gas_particles >= "
+                                 f"{math.ceil(8 / p.mass_ratio / LOCAL_FLOW_NOISE_MAX) + o['tracers']}")
+        else:
+            pp.on("local_flow", "T/T_g also relative to the gas flow of the 4 longest-wavelength modes (HCS vortices), "
+                                "and the temperature riding that flow would add (flow_temperature_ratio); the "
+                                f"estimate's sampling noise, 8 M/N_g = {noise:.2g} in T/T_g, is subtracted")
         if o["dump"]:
             pp.on("tracer_dumps", "edmd.dump = true: tracer_dump.lammpstrj per replica (id type xu yu zu vx vy vz)")
         else:
             pp.off("tracer_dumps", "edmd.dump = false: observables computed in memory")
-
-    @staticmethod
-    def momentum_share(p, o):
-        """M/(N m_g + K M): with the total momentum 0, a tracer's ⟨Mv²⟩/d is T(1 − share) in equilibrium."""
-        mass = 1 / p.mass_ratio
-        return mass / (o["gas_particles"] - o["tracers"] + o["tracers"] * mass)
 
     @classmethod
     def work(cls, scene, p):
@@ -166,16 +178,17 @@ class EDMDEngine(Engine):
         setup = self.setup(p)
         folder = self._folder(index)
         folder.mkdir(parents=True, exist_ok=True)
-        seeds = [replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
+        seeds = [stream_seed(run["seed"], index, r) for r in range(o["replicas"])]
         paths = [folder / f"replica_{r:04d}.npz" for r in range(o["replicas"])]
-        settings = fingerprint(setup.as_dict())
+        settings = [fingerprint({"setup": setup.as_dict(), "seed": s}) for s in seeds]
         bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
-        done = run_replicas(_run_and_save, [(setup, s, str(path), settings, self.resume) for s, path in zip(seeds, paths)],
+        done = run_replicas(_run_and_save, [(setup, s, str(path), f, self.resume)
+                                            for s, path, f in zip(seeds, paths, settings)],
                             o["workers"], bar, what="edmd replicas")
         bar.close()
         if done is None:
             return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
-        records = [_load(path, settings) for path in paths]
+        records = [_load(path, f) for path, f in zip(paths, settings)]
         if o["dump"]:
             for r, rec in enumerate(records):
                 write_tracer_dump(folder / f"replica_{r:04d}_tracers.lammpstrj", rec, setup)
@@ -185,8 +198,8 @@ class EDMDEngine(Engine):
         n = tracer_gas_density(p, self.scene.options)
         clock = np.asarray(setup.out_clock)
         eps_nominal = theory.epsilon(p)
-        zeta = float(np.mean([replica_cooling_rate(rec) for rec in records]))
-        eps_measured = zeta / (2 * p.a * float(theory.friction_coefficient(p, n, 1.0)))
+        eps_fit, eps_fit_err = measured_epsilon(p, n, records)
+        eps_measured, eps_source = choose_epsilon(pp, eps_nominal, eps_fit, eps_fit_err)
         pm = theory.at_epsilon(p, eps_measured)
         trajs = [Trajectory(path="", steps=np.arange(clock.size), times=clock, ids=rec["ids"],
                             types=np.full(rec["ids"].size, 2), positions=rec["positions"],
@@ -203,11 +216,12 @@ class EDMDEngine(Engine):
         box_ratio = box / shear_instability_length(p, n) if p.dimension == 2 else 0.0    # (a 2D estimate)
         hcs_ok, reason, flow_max, density_max = hcs_verdict(records, box_ratio)
         scalars.update(backflow_scalars(p) if p.dimension == 2 else {})
-        scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, hcs_ok=hcs_ok,
+        scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, epsilon_source=eps_source,
+                       epsilon_fit=eps_fit, epsilon_fit_stderr=eps_fit_err, hcs_ok=hcs_ok,
                        hcs_reason=reason, box_over_shear_length=box_ratio, flow_ratio_max=flow_max,
                        density_ratio_max=density_max,
                        max_overlap=max(rec["max_overlap"] for rec in records),
-                       momentum_share=self.momentum_share(p, self.scene.options))
+                       momentum_share=momentum_share(p, self.scene.options))
         totals = {k: int(sum(rec["counters"][k] for rec in records)) for k in records[0]["counters"]}
         wall = float(sum(rec["wall_s"] for rec in records))
         counters = {"replicas": len(records), "tracers_per_gas": setup.tracers, "trajectories": trajectories,
@@ -250,11 +264,46 @@ def _local_flow_observables(p, records, trajs, t_star, tg, keep, mass):
 
 
 def replica_cooling_rate(record):
-    """ζ at T_g = 1 from ln T_g against the collision clock (d ln T_g/dC = −ζ(T_g=1)), over the
-    production after its first tenth (the tracers' start)."""
+    """(ζ, its standard error) at T_g = 1 from ln T_g against the collision clock
+    (d ln T_g/dC = −ζ(T_g=1)), over the production after its first tenth (the tracers' start).
+
+    ζ is the least-squares slope. Its error is the larger of two: the slope's own, with the
+    residuals' lag-one correlation ρ folded in (variance × (1 + ρ)/(1 − ρ)), and that of a random
+    walk with drift, std(increments)/√n per history interval: ln T_g falls by one random step per
+    collision, so over a short run (a few collisions) its history is a staircase whose slope the
+    fit's residuals know nothing about. No collision in the window (ln T_g flat) measures nothing."""
     c, lnt = record["history_clock"], record["history_log_temperature"]
     late = c >= 0.1 * c[-1]
-    return -float(np.polyfit(c[late], lnt[late], 1)[0])
+    x, y = np.asarray(c[late], float), np.asarray(lnt[late], float)
+    if x.size < 4:
+        return 0.0, math.inf
+    steps = np.diff(y) / np.diff(x)
+    x = x - x.mean()
+    sxx = float(np.sum(x * x))
+    slope = float(np.sum(x * (y - y.mean())) / sxx)
+    res = y - y.mean() - slope * x
+    ss = float(np.sum(res * res))
+    if ss == 0.0 or not np.any(steps):
+        return -slope, math.inf
+    rho = float(np.sum(res[1:] * res[:-1]) / ss)
+    if rho >= 1:
+        return -slope, math.inf
+    fit = math.sqrt(ss / (x.size - 2) / sxx * ((1 + rho) / (1 - rho) if rho > 0 else 1.0))
+    walk = float(steps.std(ddof=1) / math.sqrt(steps.size))
+    return -slope, max(fit, walk)
+
+
+def measured_epsilon(p, density, records):
+    """(ε from the gas's measured cooling rate, its standard error): ζ/(2aγ_e) at T_g = 1, ζ averaged
+    over the replicas; the error is the larger of the fits' own (combined) and, with three replicas
+    or more, the replicas' scatter."""
+    fits = np.array([replica_cooling_rate(rec) for rec in records])
+    zeta = float(fits[:, 0].mean())
+    err = float(np.sqrt(np.sum(fits[:, 1] ** 2)) / len(fits))
+    if len(fits) >= 3:
+        err = max(err, float(fits[:, 0].std(ddof=1) / math.sqrt(len(fits))))
+    scale = 2 * p.a * float(theory.friction_coefficient(p, density, 1.0))
+    return zeta / scale, err / scale
 
 
 _ARRAYS = ("ids", "positions", "velocities", "gas_temperature", "history_clock", "history_log_temperature")
@@ -264,10 +313,12 @@ _OPTIONAL = ("local_flow", "flow_modes")
 
 def _run_and_save(setup, seed, path, settings, resume):
     """One replica, saved atomically (a killed run keeps every finished replica); with resume,
-    a replica already saved is not run again."""
+    a replica already saved with these settings (set-up and seed) is not run again."""
     if resume and Path(path).exists():
+        with np.load(path) as data:
+            check_fingerprint(data["fingerprint"], settings, path, "edmd replica")
         return path
-    rec = run_replica(setup, seed)
+    rec = run_with_advice(run_replica, setup, seed)       # advice that fits the scene's settings
     scalars = {k: v for k, v in rec.items() if k not in _ARRAYS + _OPTIONAL}
     return save_npz(path, fingerprint=settings, record=json.dumps(scalars),
                     **{k: rec[k] for k in _ARRAYS + _OPTIONAL})
@@ -275,9 +326,7 @@ def _run_and_save(setup, seed, path, settings, resume):
 
 def _load(path, settings):
     with np.load(path) as data:
-        if str(data["fingerprint"]) != settings:
-            raise GranbrownError(f"{path} belongs to another scene or settings; remove it or run without --resume "
-                                 "into another --out")
+        check_fingerprint(data["fingerprint"], settings, path, "edmd replica")
         rec = json.loads(str(data["record"]))
         rec.update({k: data[k] for k in _ARRAYS + _OPTIONAL if k in data})
     return rec

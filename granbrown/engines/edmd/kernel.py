@@ -10,6 +10,8 @@ Velocities are rescaled by one factor when the gas has cooled by 4: for hard par
 is an exact change of time variable (docs/theory.md §9); pending event times map as
 t_k → (t_k − t)/f with the clock restarted at 0. The collision clock C = ∫(T_g)^½ dt is
 invariant under it and is what the outputs are scheduled on.
+Each rescaling also sums the gas energy afresh and removes the total momentum's round-off: both
+would otherwise grow against the thermal scale as T_g(0)/T_g(t) (a factor 4 per rescaling).
 
 The particle tables F, I (columns in layout.py), the cell heads and the calendar heap are
 passed explicitly; g holds the run's floating state, c its counters.
@@ -315,20 +317,48 @@ def _collide(P, Q, I, i, j, t, g, c, prm, ip):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _rescale(P, Q, key, t, g, c, prm, ip):
+def _rescale(P, Q, I, key, where, heap, t, g, c, prm, ip):
     """Multiply every velocity by f = T_g^(−½) (an exact change of time variable) and
-    restart the clock at 0: positions synchronised, event times mapped (t_k − t)/f."""
+    restart the clock at 0: positions synchronised, event times mapped (t_k − t)/f.
+
+    Each rescaling also renews what round-off would otherwise let grow without bound over a
+    long run (every quantity conserved in physical units grows against the thermal scale as
+    T_g(0)/T_g(t), a factor 4 per rescaling, e^4500 at t* = 10^4):
+    - the gas energy is summed afresh from the velocities, not carried: the running sum's
+      round-off (~1e-15 of E) is an error fixed in physical energy, and after 26 rescalings
+      it was the whole tracked energy (the rescale factor then came from noise, then NaN);
+    - the total momentum, 0 in exact arithmetic, is removed (all velocities shifted by the
+      centre-of-mass velocity, a Galilean change that leaves every pair's collision time
+      as it is); only the cell crossings, which see absolute velocities, are predicted again."""
     d = ip[I_D]
-    f = 1.0 / math.sqrt(2.0 * g[G_ENERGY] / prm[P_DOF])
-    for i in range(P.shape[0]):
+    n = P.shape[0]
+    momentum = np.zeros(3)
+    mass = 0.0
+    for i in range(n):
         _advance(P, i, t, d)
         P[i, TU] = 0.0
+        mass += Q[i, MASS]
+        for k in range(d):
+            momentum[k] += Q[i, MASS] * P[i, V + k]
+    energy = 0.0
+    for i in range(n):
+        for k in range(d):
+            P[i, V + k] -= momentum[k] / mass
+        if not I[i, TRACER]:
+            energy += _kinetic(P, Q, i)
+    f = 1.0 / math.sqrt(2.0 * energy / prm[P_DOF])
+    times = np.empty(n)
+    for i in range(n):
         for k in range(d):
             P[i, V + k] *= f
         Q[i, CT] = (Q[i, CT] - t) / f
-        Q[i, XT] = (Q[i, XT] - t) / f
-        key[i] = (key[i] - t) / f           # calendar keys (heap order): a monotone map keeps the heap
-    g[G_ENERGY] *= f * f
+        if ip[I_SINGLE] == 1:
+            Q[i, XT], I[i, XD] = INF, -1
+        else:
+            Q[i, XT], I[i, XD] = cross_time(P, I, i, prm[P_W], d)
+        times[i] = min(Q[i, CT], Q[i, XT])
+    calendar.build(heap, key, where, times)
+    g[G_ENERGY] = energy * f * f
     g[G_LOG_SCALE] += math.log(f)
     c[C_RESCALES] += 1
 
@@ -442,7 +472,7 @@ def run(P, Q, I, nxt, key, where, heap, head, nbr, layer, g, c, prm, ip, clock_e
         calendar.set_key(heap, key, where, i, predict(P, Q, I, nxt, head, nbr, i, t, prm, ip))
         calendar.set_key(heap, key, where, j, predict(P, Q, I, nxt, head, nbr, j, t, prm, ip))
         if g[G_ENERGY] < 0.5 * prm[P_DOF] * prm[P_T_LOW]:          # T_g = 2E/dof below T_LOW
-            _rescale(P, Q, key, t, g, c, prm, ip)
+            _rescale(P, Q, I, key, where, heap, t, g, c, prm, ip)
             t = 0.0
     g[G_TIME] = t
     return status
