@@ -8,12 +8,13 @@ import tomllib
 
 import numpy as np
 import pytest
+from scipy.special import gammainc
 
 from analysis.dumps import read_thermo
 from conftest import Z, dump_frames, requires_lammps, run_points
 from granbrown import plan as pl, scene as sc, theory
 from granbrown.engines.md import fidelity, names, stages
-from granbrown.engines.gas_tracers import BACKFLOW_WARN
+from granbrown.engines.gas_tracers import BACKFLOW_WARN, without_momentum_share
 from granbrown.engines.md.lammps_loader import new_lammps
 from granbrown.errors import MDError, SceneError
 from granbrown.parameters import Parameters
@@ -152,11 +153,13 @@ def test_tracer_temperature_relaxes_to_theory(tracer_run):
     # theory at the ε the run measured (its tracers and soft contacts included)
     p = Parameters(**r.parameters)
     pm = theory.at_epsilon(p, sc_["epsilon_measured"])
-    assert abs(sc_["temperature_ratio_plateau"] - fm.hcs_temperature_ratio(pm, "sonine")) \
-        < Z * sc_["temperature_ratio_plateau_stderr"]
+    T, dT = without_momentum_share(r, "temperature", *r.scalar("temperature_ratio_plateau"))
+    assert abs(T - fm.hcs_temperature_ratio(pm, "sonine")) < Z * dT
     # the whole relaxation, not only the plateau, within 4σ of the finite-Δ theory
     ref = fm.temperature_ratio_relaxation(s["t_star"], pm, "sonine")
-    assert np.all(np.abs(np.asarray(s["temperature_ratio"]) - ref) < Z * np.asarray(s["temperature_ratio_stderr"]))
+    T, dT = without_momentum_share(r, "temperature", np.asarray(s["temperature_ratio"]),
+                                   np.asarray(s["temperature_ratio_stderr"]))
+    assert np.all(np.abs(T - ref) < Z * dT)
 
 
 def test_msd_ballistic_then_diffusive(tracer_run):
@@ -187,8 +190,14 @@ def test_velocity_distribution_of_the_last_frame(tracer_run):
     s = r.series
     edges, ratio = np.asarray(s["velocity_distribution_bin_edges"]), np.asarray(s["velocity_distribution"])
     assert edges[0] == 0 and ratio.size == edges.size - 1 == 12
-    assert np.all(np.isfinite(ratio)) and np.all(ratio >= 0)
-    assert np.all(np.asarray(s["velocity_distribution_stderr"]) >= 0)
+    # ratio = counts/expected with expected = n·(Gaussian mass of the bin): the bins hold whole counts of the
+    # run's n tracer speeds (speeds in units of their own thermal speed: beyond c = 3 has e^-9 of the mass),
+    # and the error is the Poisson one, √counts/expected
+    n = r.counters["trajectories"]
+    expected = n * np.diff(gammainc(1.0, edges**2))
+    counts = ratio * expected
+    assert np.allclose(counts, np.round(counts), atol=1e-9) and round(counts.sum()) in (n - 1, n)
+    assert np.allclose(np.asarray(s["velocity_distribution_stderr"]), np.sqrt(np.round(counts)) / expected)
 
 
 def test_ensemble_restitution_over_impact_parameters_and_speeds(model):
@@ -313,11 +322,51 @@ def test_edmd_agrees_with_md_on_the_same_tracer_scene(tracer_run, tmp_path):
     data["edmd"]["replicas"] = 40
     del data["md"]
     ed = run_points(data, tmp_path)[0]
-    allowance = ed.scalars["momentum_share"]
-    a, ea = md.scalars["temperature_ratio_plateau"], md.scalars["temperature_ratio_plateau_stderr"]
+    assert md.scalars["momentum_share"] == ed.scalars["momentum_share"]     # the same finite gas
+    a, ea = md.scalar("temperature_ratio_plateau")
     b, eb = ed.scalar("temperature_ratio_plateau")
-    assert abs(a - b) < Z * math.hypot(ea, eb) + allowance * b, (a, ea, b, eb)
+    assert abs(a - b) < Z * math.hypot(ea, eb), (a, ea, b, eb)
     late = np.asarray(md.series["t_star"]) > 4
     d = np.asarray(md.series["msd_reduced"])[late] - ed.series["msd_reduced"][late]
     e = np.hypot(np.asarray(md.series["msd_reduced_stderr"])[late], ed.series["msd_reduced_stderr"][late])
-    assert np.all(np.abs(d) < Z * e + allowance * ed.series["msd_reduced"][late])
+    assert np.all(np.abs(d) < Z * e)
+
+
+def momentum_scene(engine, replicas, **options):
+    """A long run where uncompensated tracer momentum would show: 200 disks, one tracer carrying
+    20 % of the mass (Δ = 0.02), α = 0.9, to t* = 10 in the rescaled HCS."""
+    system = dict(dimension=2, mass_ratio=0.02, alpha=0.9, alpha_g=0.99, solid_fraction=0.05)
+    run = {"seed": 19, "t_star_max": 10.0, "samples": 20, "spacing": "linear"}
+    return {"name": f"momentum-{engine}", "engine": engine, "system": system, "run": run,
+            "observe": {"quantities": ["temperature_ratio", "msd"]},
+            engine: {"gas_particles": 200, "tracers": 1, "replicas": replicas, "hcs_collisions": 10, **options}}
+
+
+@pytest.mark.crossval
+def test_tracer_momentum_goes_to_the_gas_so_late_times_match_hard_disks(tmp_path):
+    """With the tracers' momentum left in the system, M V_cm² grows against T_g as T_g(0)/T_g(t)
+    and counts as tracer heat: T/T_g came out 1.97 ± 0.32 against 0.90 for exact disks at this
+    point. The gas takes it up (total momentum zero to round-off, checked in the history), and the
+    late-time T/T_g and the whole MSD agree with edmd at the same N, K and density within 4σ."""
+    md = run_points(momentum_scene("md", 12, max_overlap=0.05), tmp_path / "md")[0]
+    ed = run_points(momentum_scene("edmd", 150), tmp_path / "edmd")[0]
+    assert md.scalars["centre_of_mass_speed_max"] < names.MOMENTUM_ROUND_OFF
+    assert md.scalars["momentum_share"] == pytest.approx(50 / 249) == ed.scalars["momentum_share"]
+    a, ea = md.scalar("temperature_ratio_plateau")
+    b, eb = ed.scalar("temperature_ratio_plateau")
+    assert abs(a - b) < Z * math.hypot(ea, eb), (a, ea, b, eb)
+    d = np.asarray(md.series["msd_reduced"]) - ed.series["msd_reduced"]
+    e = np.hypot(md.series["msd_reduced_stderr"], ed.series["msd_reduced_stderr"])
+    assert np.all(np.abs(d) < Z * e), (md.series["msd_reduced"], ed.series["msd_reduced"])
+
+
+def test_a_history_with_momentum_is_refused(tmp_path):
+    """The check behind the fix: a replica whose V_cm is not round-off is an error, not a result."""
+    from granbrown.engines.md.engine import check_momentum
+    ok = {names.GAS_TEMPERATURE: np.ones(3), "v_vcmx": np.array([0.0, 1e-16, -2e-16]), "v_vcmy": np.zeros(3)}
+    check_momentum(ok, tmp_path)
+    bad = {**ok, "v_vcmx": np.array([0.0, 1e-16, 3e-3])}
+    with pytest.raises(MDError, match="centre-of-mass speed 0.003"):
+        check_momentum(bad, tmp_path)
+    with pytest.raises(MDError, match="no v_vcmx"):
+        check_momentum({names.GAS_TEMPERATURE: np.ones(3)}, tmp_path)

@@ -13,8 +13,9 @@ from ...progress import progress
 from ...theory.hydrodynamics import number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
 from ..base import Engine, PointResult, Work, replicas_at_once
-from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, hcs_verdict, ignored_run_keys, plan_correlated_collisions,
-                           replica_seed, tracer_gas_density, tracer_observables, validate_tracers)
+from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, hcs_verdict, ignored_run_keys,
+                           momentum_share, plan_correlated_collisions, plan_finite_gas_momentum, replica_seed,
+                           tracer_gas_density, tracer_observables, validate_tracers)
 from ..workers import run_replicas
 from . import fidelity, names
 from .estimators import measured_cooling_rate
@@ -83,6 +84,7 @@ class MDEngine(Engine):
         pp.on("contacts", f"soft Hooke disks: peak overlap {o['max_overlap']:g} sigma at "
                           f"{o['approach_speed']:g} v_g, {o['steps_per_contact']:g} steps per contact")
         plan_correlated_collisions(pp, p)
+        plan_finite_gas_momentum(pp, p, o)
         if o["rescale"]:
             pp.on("rescaled_hcs", f"all velocities rescaled every {o['rescale_every']} steps to T_g = 1; "
                                   "time mapped through the measured T_g")
@@ -148,6 +150,8 @@ class MDEngine(Engine):
         # rank 0 (or the only process) reads the dumps LAMMPS wrote
         trajs = [read_dump(f / names.PRODUCTION_DUMP, contact.dt, atom_type=names.TRACER_TYPE) for f in folders]
         thermos = [read_thermo(f / names.PRODUCTION_HISTORY) for f in folders]
+        for f, th in zip(folders, thermos):
+            check_momentum(th, f)
         return self._results(p, pp, setup, n, records, trajs, thermos)
 
     def _results(self, p, pp, setup, n, records, trajs, thermos):
@@ -162,9 +166,10 @@ class MDEngine(Engine):
         tg_grid = np.mean([th[names.GAS_TEMPERATURE] for th in thermos], axis=0)
         clock_frames = obs.collision_clock(tgrid, tg_grid, times)
         eps_nominal = theory.epsilon(p)
-        zeta_measured = measured_cooling_rate(thermos, dt, setup.rescale)
+        zeta_fit, zeta_err = measured_cooling_rate(thermos, dt, setup.rescale)
         n_gas = tracer_gas_density(p, self.scene.options)
-        eps_measured = zeta_measured / (2 * p.a * float(theory.friction_coefficient(p, n_gas, 1.0)))
+        scale = 2 * p.a * float(theory.friction_coefficient(p, n_gas, 1.0))
+        eps_measured, eps_source = choose_epsilon(pp, eps_nominal, zeta_fit / scale, zeta_err / scale)
         pm = theory.at_epsilon(p, eps_measured)
         series, scalars, keep, trajectories = tracer_observables(p, pp, trajs, clock_frames, tg, eps_measured, n_gas,
                                                                  setup.tracer_mass, self.scene.options)
@@ -172,7 +177,10 @@ class MDEngine(Engine):
         box_ratio = setup.box_length / shear_instability_length(p, n)
         hcs_ok, reason, flow_max, density_max = hcs_verdict(records, box_ratio)
         scalars.update(backflow_scalars(p))
-        scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, hcs_ok=hcs_ok,
+        scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, epsilon_source=eps_source,
+                       epsilon_fit=zeta_fit / scale, epsilon_fit_stderr=zeta_err / scale, hcs_ok=hcs_ok,
+                       momentum_share=momentum_share(p, self.scene.options),
+                       centre_of_mass_speed_max=max(centre_of_mass_speed(th).max() for th in thermos),
                        hcs_reason=reason, box_over_shear_length=box_ratio,
                        flow_ratio_max=flow_max, density_ratio_max=density_max)
         gas = {"time": tgrid.tolist(), "gas_temperature": tg_grid.tolist(),
@@ -190,3 +198,23 @@ class MDEngine(Engine):
         summary["epsilon_nominal"] = eps_nominal
         return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,
                            counters=counters, extra={"gas_history": gas, "contact_model": setup.contact.as_dict()})
+
+
+def centre_of_mass_speed(thermo):
+    """|V_cm| of all atoms over the gas thermal speed (T_g/m_g)^½, at every history row."""
+    missing = [c for c in names.CENTRE_OF_MASS_VELOCITY if c not in thermo]
+    if missing:
+        raise MDError(f"the production history has no {', '.join(missing)} (written before the momentum check); "
+                      "rerun without --resume")
+    vx, vy = (thermo[c] for c in names.CENTRE_OF_MASS_VELOCITY)
+    return np.hypot(vx, vy) / np.sqrt(thermo[names.GAS_TEMPERATURE])
+
+
+def check_momentum(thermo, folder):
+    """Refuse a replica whose total momentum is not zero to round-off (the gas must take up the
+    tracers' momentum, lammps_inputs/production.in): a lab-frame tracer temperature would count
+    M V_cm², which grows against T_g as T_g(0)/T_g(t)."""
+    worst = float(centre_of_mass_speed(thermo).max())
+    if not worst <= names.MOMENTUM_ROUND_OFF:
+        raise MDError(f"{folder}: centre-of-mass speed {worst:.3g} (T_g/m_g)^1/2, above the round-off bound "
+                      f"{names.MOMENTUM_ROUND_OFF:g}: the total momentum is not zero (see production.in)")
