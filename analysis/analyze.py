@@ -11,11 +11,13 @@ from restarts. Without velocities in the dumps the MSD is still computed, and
 """
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
 
 from . import observables as obs
+from .errors import AnalysisError
 from .dumps import DumpError, infer_dimension, per_atom_samples, read_dump, read_thermo
 
 
@@ -26,6 +28,9 @@ class TracerEnsemble:
                  gas_temperature_column=None, time_origins_after=None, unwrap=None, reader="numpy"):
         if not dumps:
             raise DumpError("no dump files given")
+        if mass is not None and not (isinstance(mass, (int, float, np.floating, np.integer)) and not
+                                     isinstance(mass, bool) and math.isfinite(mass) and mass > 0):
+            raise AnalysisError(f"the tracer mass must be a finite number > 0; got {mass!r}")
         self.runs = [[str(d)] if isinstance(d, (str, os.PathLike)) else [str(p) for p in d] for d in dumps]
         self.dumps = [" + ".join(run) for run in self.runs]
         self.dt, self.atom_type, self.unwrap, self.reader = dt, atom_type, unwrap, reader
@@ -37,6 +42,10 @@ class TracerEnsemble:
     def run(self):
         trajs = [read_dump(run, self.dt, self.atom_type, reader=self.reader, unwrap=self.unwrap) for run in self.runs]
         steps = trajs[0].steps
+        for t in trajs:
+            if t.n_frames < 2:
+                raise DumpError(f"{t.path}: only {t.n_frames} frame (step {int(t.steps[0])}); a displacement or "
+                                "a time series needs at least 2 frames")
         for t in trajs[1:]:
             if t.steps.shape != steps.shape or np.any(t.steps != steps):
                 hint = ("; if the files are one run continued from a restart, give them as one run (--continued)"
@@ -69,7 +78,14 @@ class TracerEnsemble:
             if column not in th:
                 raise DumpError(f"{self.thermo}: no gas temperature column {column!r} (have {', '.join(th)})")
             step_key = next(iter(th))
-            tg = np.interp(steps, th[step_key], th[column])
+            have = th[step_key]
+            if steps[0] < have.min() or steps[-1] > have.max():
+                raise DumpError(f"{self.thermo}: its steps ({have.min():g} to {have.max():g}) do not cover the dump's "
+                                f"({int(steps[0])} to {int(steps[-1])}); T_g would be extrapolated")
+            if not np.all(np.isfinite(th[column])) or np.any(th[column] <= 0):
+                raise DumpError(f"{self.thermo}: column {column!r} has values that are not finite and > 0 "
+                                "(a gas temperature must be)")
+            tg = np.interp(steps, have, th[column])
             series["gas_temperature"] = tg.tolist()
         if self.thermo and v2 is not None:
             value, err = obs.jackknife({"v2": v2}, counts, lambda m: obs.temperature(m["v2"], mass, d) / tg)

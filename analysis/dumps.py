@@ -12,6 +12,7 @@ issue #5138: it adds ix to xs before scaling).
 """
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import sys
@@ -73,8 +74,9 @@ def read_dump(paths, dt, atom_type=None, reader="numpy", workers=None, unwrap=No
     paths = [Path(p) for p in ([paths] if isinstance(paths, (str, os.PathLike)) else paths)]
     if not paths:
         raise DumpError("no dump files given")
-    if not dt or dt <= 0:
-        raise DumpError(f"{paths[0]}: a time step dt > 0 is needed to turn dump steps into times; got {dt!r}")
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating, np.integer)) or not (
+            math.isfinite(dt) and dt > 0):
+        raise DumpError(f"{paths[0]}: a finite time step dt > 0 is needed to turn dump steps into times; got {dt!r}")
     if reader not in READERS:
         raise DumpError(f"reader must be one of {', '.join(READERS)}; got {reader!r}")
     if unwrap not in UNWRAP:
@@ -104,7 +106,11 @@ def to_trajectory(frames: Frames, dt, atom_type=None) -> Trajectory:
         if not keep.all():
             positions, types, ids = positions[:, keep], types[keep], ids[keep]
             velocities = None if velocities is None else velocities[:, keep]
-    return Trajectory(path=frames.path, steps=frames.steps, times=frames.steps * dt, ids=ids, types=types,
+    with np.errstate(over="ignore"):
+        times = frames.steps * dt
+    if not np.all(np.isfinite(times)):
+        raise DumpError(f"{frames.path}: step {int(frames.steps[-1])} times dt = {dt!r} overflows float64")
+    return Trajectory(path=frames.path, steps=frames.steps, times=times, ids=ids, types=types,
                       positions=positions, velocities=velocities)
 
 
@@ -433,9 +439,22 @@ def read_thermo(path):
     path = Path(path)
     if not path.is_file():
         raise DumpError(f"{path}: no such thermo file")
-    header = [line for line in path.read_text().splitlines()[:3] if line.startswith("#")]
+    try:
+        lines = path.read_text().splitlines()
+    except UnicodeDecodeError:
+        raise DumpError(f"{path}: not a text file (a fix ave/time file is expected)") from None
+    header = [line for line in lines[:3] if line.startswith("#")]
+    if not header or not header[-1].lstrip("# ").split():
+        raise DumpError(f"{path}: no '# column names' header line (a fix ave/time file has one)")
     names = header[-1].lstrip("# ").split()
-    data = np.loadtxt(path, comments="#", ndmin=2)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")           # an empty file: numpy warns, we say it below
+            data = np.loadtxt(path, comments="#", ndmin=2)
+    except ValueError as err:
+        raise DumpError(f"{path}: not a table of numbers ({err})") from None
+    if data.shape[0] == 0:
+        raise DumpError(f"{path}: no rows of data under its header")
     if data.shape[1] != len(names):
         raise DumpError(f"{path}: {data.shape[1]} columns but header names {len(names)}")
     return {name: data[:, i] for i, name in enumerate(names)}

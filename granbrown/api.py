@@ -7,6 +7,8 @@
 """
 from __future__ import annotations
 
+import json
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -14,7 +16,8 @@ from pathlib import Path
 from . import results as rs
 from .cost import apply_target, cost_record, project_scene
 from .engines import engine_class
-from .parallel import TIMINGS, abort_others, finish, is_root, world
+from .errors import GranbrownError
+from .parallel import TIMINGS, abort_others, collective, finish, is_root, world
 from .plan import resolve
 from .report import write_report
 from .scene import Scene, apply_overrides, from_dict, load
@@ -45,8 +48,10 @@ def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress
     report: also write report.md and the figures."""
     scene = load_scene(scene_or_path, overrides)
     plan = resolve(scene)
+    if out is not None and not isinstance(out, (str, os.PathLike)):
+        raise GranbrownError(f"out must be a folder path (str or pathlib.Path); got {out!r}")
     out = Path(out or Path("runs") / scene.name)
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_output(out, scene, resume)             # every rank: the same verdict, no rank left waiting
     engine = engine_class(scene.engine)(scene, plan, out, progress=progress, resume=resume)
     world().timings.update(dict.fromkeys(TIMINGS, 0.0))
     projections = project_scene(scene)
@@ -70,6 +75,55 @@ def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress
         raise
     finish()
     return rs.Results(data, paths)
+
+
+#: the scene a results folder holds, written when a run starts (an interrupted run has no results.json)
+SCENE_FILE = "scene.json"
+
+
+def folder_scene(out: Path):
+    """(name, engine) of the scene whose results or checkpoints `out` holds, or None."""
+    for name in (SCENE_FILE, "results.json"):
+        path = out / name
+        if not path.is_file():
+            continue
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        scene = data.get("scene", data) if isinstance(data, dict) else None
+        if isinstance(scene, dict) and isinstance(scene.get("name"), str):
+            return scene["name"], scene.get("engine")
+    return None
+
+
+def check_output(out: Path, scene: Scene, resume=False):
+    """One clear error for an output path that is a file, and (with resume) for a folder that
+    holds another scene's run; nothing is created."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise collective(GranbrownError(f"output folder {out} is a file, not a folder; give --out a folder "
+                                        "(new or one of earlier results)"))
+    held = folder_scene(out) if out.is_dir() else None
+    if resume and held is not None and held != (scene.name, scene.engine):
+        raise collective(GranbrownError(
+            f"--resume: {out} holds a run of scene {held[0]!r} (engine {held[1]}), not of scene {scene.name!r} "
+            f"(engine {scene.engine}); resume {held[0]!r} there, or run {scene.name!r} into another --out"))
+
+
+def prepare_output(out: Path, scene: Scene, resume=False):
+    """The output folder, checked (check_output) and created, with the scene it holds recorded."""
+    check_output(out, scene, resume)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise collective(GranbrownError(f"cannot create the output folder {out}: {err.strerror or err}")) from None
+    if not is_root():
+        return
+    try:
+        (out / SCENE_FILE).write_text(json.dumps(rs.json_safe(scene.to_dict()), indent=1))
+    except OSError as err:
+        raise GranbrownError(f"cannot write into the output folder {out}: {err.strerror or err}") from None
 
 
 def run_quietly(scene_or_path, overrides=()):

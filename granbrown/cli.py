@@ -8,15 +8,16 @@ from pathlib import Path
 
 from analysis.analyze import TracerEnsemble
 from . import calibration, cost, theory
-from .api import load_scene, run_scene
+from .api import check_output, load_scene, run_scene
 from .errors import USER_ERRORS, GranbrownError, ParameterError
 from .parameters import Parameters
 from .parallel import RankFailed, is_root
 from .plan import resolve
-from .report import comparison_rows, write_report
+from .report import comparison_rows, result_notes, write_report
 from .report.figures import trajectory_figures
-from .results import json_safe
-from .scene import builtin_names
+from .results import json_safe, read_results
+from .scene import MAX_INITIAL_RATIO, builtin_names
+from .validation import in_range, positive
 
 
 class _Parser(argparse.ArgumentParser):
@@ -50,21 +51,24 @@ def _cmd_theory(args):
     p = Parameters(dimension=args.dimension, mass_ratio=args.mass_ratio, alpha=args.alpha,
                    alpha_g=args.alpha_g, size_ratio=args.size_ratio,
                    solid_fraction=args.solid_fraction)
-    if args.initial_temperature_ratio <= 0:
-        raise ParameterError("initial_temperature_ratio", "> 0", args.initial_temperature_ratio)
-    out = theory.summarize(p, t_star=args.t_star, initial_ratio=args.initial_temperature_ratio)
+    ratio = in_range("--initial-temperature-ratio", args.initial_temperature_ratio, 1 / MAX_INITIAL_RATIO,
+                     MAX_INITIAL_RATIO)
+    out = theory.summarize(p, t_star=args.t_star, initial_ratio=ratio)
     out["parameters"] = p.to_dict()
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(json_safe(out)))
         return
     for key, value in out.items():
-        if key not in ("levels", "parameters"):
+        if key not in ("levels", "parameters", "notes"):
             print(f"{key:28s} {value}")
+    for note in out["notes"]:
+        print(f"note: {note}")
 
 
 def _cmd_run(args):
     s = load_scene(args.scene, args.set)
     out = Path(args.out or Path("runs") / s.name)
+    check_output(out, s, args.resume)          # a bad --out: one line before anything else is printed
     if is_root():
         print(f"scene {s.name!r} ({s.source}), engine {s.engine}, {len(s.points())} point(s) -> {out}")
         print(_describe_plan(resolve(s).as_dict()))
@@ -73,6 +77,8 @@ def _cmd_run(args):
     if results is None:          # an MPI rank other than 0
         return
     print(_summary_table(results.data))
+    for note in result_notes(results.data):
+        print(f"WARNING: {note}")
     projected = results.data["cost"]["projected_wall_s"]
     if projected and not args.resume:
         print(f"wall time {results.wall_time:.3g} s against {projected:.3g} s projected")
@@ -90,17 +96,29 @@ def _summary_table(results):
 def _cmd_report(args):
     folder = Path(args.folder)
     for f in [folder, *map(Path, args.compare)]:
-        if not (f / "results.json").is_file():
-            raise GranbrownError(f"no results.json in {f}")
-    path, figures = write_report(folder, args.compare)
+        read_results(f)                   # a missing, truncated or hand-written file: one line naming it
+    try:
+        path, figures = write_report(folder, args.compare)
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as err:
+        if isinstance(err, GranbrownError):
+            raise
+        raise GranbrownError(f"cannot make a report from {folder / 'results.json'}: {type(err).__name__}: {err} "
+                             "(written by hand, or by another version of granbrown?)") from None
     print(f"wrote {path} and {len(figures)} figure(s)")
 
 
 def _cmd_analyze(args):
+    positive("--dt", args.dt)
+    if args.mass is not None:
+        positive("--mass", args.mass)
+    if args.time_origins is not None:
+        in_range("--time-origins", args.time_origins, 0.0)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise GranbrownError(f"--out {out} is a file, not a folder")
     runs = [args.dumps] if args.continued else args.dumps
     ens = TracerEnsemble(runs, args.dt, args.tracer_type, args.mass, args.dimension, args.thermo,
                          time_origins_after=args.time_origins, unwrap=args.unwrap, reader=args.reader).run()
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(json_safe(ens.results), indent=1))
     written = [out / "results.json", *trajectory_figures(ens.results, out)]
@@ -113,6 +131,8 @@ def _cmd_analyze(args):
 
 
 def _cmd_calibrate(args):
+    if args.out and Path(args.out).is_dir():
+        raise GranbrownError(f"--out {args.out} is a folder; give the path of the JSON file to write")
     engines = args.engines.split(",")
     for e in engines:
         if e not in ("dsmc", "edmd", "md"):
@@ -193,6 +213,16 @@ def main(argv=None):
     except USER_ERRORS as err:
         if is_root():
             print(f"granbrown: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:       # a path the user gave that cannot be read or written
+        if is_root():
+            where = f"{err.filename}: " if err.filename else ""
+            print(f"granbrown: error: {where}{err.strerror or err}", file=sys.stderr)
+        return 2
+    except MemoryError as err:   # e.g. an array of 10^11 output times
+        if is_root():
+            print(f"granbrown: error: not enough memory for this run{f' ({err})' if str(err) else ''}; ask for "
+                  "fewer samples, particles, replicas or trajectories", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("granbrown: interrupted; finished batches are saved (rerun with --resume)", file=sys.stderr)

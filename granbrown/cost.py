@@ -30,7 +30,7 @@ from . import theory
 from .calibration import overhead, rate
 from .engines import engine_class
 from .errors import DomainError, SceneError
-from .scene import TARGET_QUANTITIES, Scene, apply_overrides, from_dict
+from .scene import MAX_TRAJECTORIES, TARGET_QUANTITIES, Scene, apply_overrides, from_dict
 from .theory._numerics import t_minus_one_plus_exp
 
 @dataclass
@@ -63,23 +63,65 @@ def _position_covariance(t, d):
     return 2 * d * c**2
 
 
+#: late windows up to this many output times use the dense covariance matrix; longer ones the
+#: O(n) recursions below (a dense matrix grows as n²: 10⁵ samples would need 20 GB)
+DENSE_LIMIT = 2048
+
+
+def _decayed_sums(t, values, rate):
+    """S_i = Σ_{j<i} values_j e^(−rate (t_i − t_j)) for increasing t, in O(n)."""
+    decay = np.exp(-rate * np.diff(t))
+    out = np.zeros(t.size)
+    acc = 0.0
+    for i in range(1, t.size):
+        acc = decay[i - 1] * (acc + values[i - 1])
+        out[i] = acc
+    return out
+
+
+def _exponential_form(t, w):
+    """wᵀ C w for C_ij = e^(−2|t_i − t_j|) (increasing t), in O(n)."""
+    return float(np.sum(w * w) + 2 * np.sum(w * _decayed_sums(t, w, 2.0)))
+
+
+def _position_form(t, w, d):
+    """wᵀ C w for C = _position_covariance(t, d) (increasing t), in O(n). For s < t,
+    c(t, s) = f(s) − ½ q(s) e^(−(t−s)) with f = (s + m(s))/2 and q = 1 − e^(−s): each term of c²
+    is a function of s times e^(−k(t−s)), so the sums over s < t are running sums."""
+    f = 0.5 * (t + _msd_1d(t))
+    q = -np.expm1(-t)
+    cross = (np.cumsum(w * f * f) - w * f * f - _decayed_sums(t, w * f * q, 1.0)
+             + 0.25 * _decayed_sums(t, w * q * q, 2.0))
+    diagonal = np.sum((w * _msd_1d(t)) ** 2)
+    return float(2 * d * (diagonal + 2 * np.sum(w * cross)))
+
+
 def variance_per_trajectory(p, t_star, d):
     """Variance of each headline estimator for one trajectory (late window = t* ≥ t*max/2,
-    as analysis.observables.late_mask), and its value: {scalar: (value, variance)}."""
+    as analysis.observables.late_mask), and its value: {scalar: (value, variance)}. Linear in
+    the number of output times beyond DENSE_LIMIT late ones."""
     t = np.asarray(t_star, dtype=float)
     late = t >= 0.5 * t.max()
     ratio = float(theory.asymptotic_temperature_ratio(p))
     out = {}
     tl = t[late]
-    corr = np.exp(-2 * np.abs(tl[:, None] - tl[None, :]))
+    dense = tl.size <= DENSE_LIMIT
+    order = np.argsort(tl)
+    tl = tl[order]
     w = np.full(tl.size, 1.0 / tl.size)
-    out["temperature_ratio_plateau"] = (ratio, (2 / d) * ratio**2 * float(w @ corr @ w))
+    if dense:
+        corr = np.exp(-2 * np.abs(tl[:, None] - tl[None, :]))
+        form = float(w @ corr @ w)
+    else:
+        form = _exponential_form(tl, w)
+    out["temperature_ratio_plateau"] = (ratio, (2 / d) * ratio**2 * form)
     top = t[-1:]
     out["msd_final"] = (d * float(_msd_1d(top[0])), float(_position_covariance(top, d)[0, 0]))
     if tl.size >= 2:                # D* = slope of l*²/(2d) over the late window (least squares)
         x = tl - tl.mean()
         w = x / np.sum(x * x) / (2 * d)
-        out["reduced_diffusion"] = (0.5, float(w @ _position_covariance(tl, d) @ w))
+        variance = float(w @ _position_covariance(tl, d) @ w) if dense else _position_form(tl, w, d)
+        out["reduced_diffusion"] = (0.5, variance)
     return out
 
 
@@ -158,6 +200,9 @@ def apply_target(scene: Scene) -> Scene:
     table, key, per_unit = count_key(scene)
     needed = max(trajectories_for_target(scene, p, quantity, target) for p in scene.points())
     count = max(2, math.ceil(needed / per_unit)) if per_unit > 1 else needed
+    if needed > MAX_TRAJECTORIES:
+        raise SceneError(f"run.target_error = {target:g} needs {needed:.3g} trajectories, beyond the "
+                         f"{MAX_TRAJECTORIES:.0e} a run can take; ask for a larger run.target_error")
     data = scene.to_dict()
     data.pop("source", None)
     data = apply_overrides(data, [f"{table}.{key}={count}"])

@@ -78,6 +78,51 @@ def write(results, out_dir):
 
 
 _POINT_KEYS = ("parameters", "theory", "series", "scalars", "counters")
+#: top-level entries of results.json → their JSON type
+_TOP_TYPES = {"scene": dict, "engine": str, "plan": dict, "wall_time_s": (int, float), "points": list}
+
+
+def read_results(folder) -> dict:
+    """results.json of a folder, checked: one clear GranbrownError (naming the file and what is
+    wrong) for a missing, truncated or hand-written file, instead of a KeyError later."""
+    path = Path(folder) / "results.json"
+    if not path.is_file():
+        raise GranbrownError(f"no results.json in {folder}")
+    try:
+        data = json.loads(path.read_text())
+    except UnicodeDecodeError:
+        raise GranbrownError(f"{path}: not a text file") from None
+    except json.JSONDecodeError as err:
+        raise GranbrownError(f"{path}: not valid JSON at line {err.lineno}, column {err.colno} ({err.msg}); "
+                             "was the run cut short? rerun it (with --resume to keep finished work)") from None
+    if not isinstance(data, dict):
+        raise GranbrownError(f"{path}: a JSON object with {', '.join(_TOP_TYPES)} expected; got a {type(data).__name__}")
+    for key, kind in _TOP_TYPES.items():
+        if key not in data:
+            raise GranbrownError(f"{path}: no {key!r} entry (a results.json granbrown writes has "
+                                 f"{', '.join(_TOP_TYPES)})")
+        if not isinstance(data[key], kind) or isinstance(data[key], bool):
+            raise GranbrownError(f"{path}: {key!r} must be a {_kind_name(kind)}; got {type(data[key]).__name__}")
+    if not isinstance(data["scene"].get("name"), str) or not isinstance(data["scene"].get("run", {}), dict):
+        raise GranbrownError(f"{path}: 'scene' needs a 'name' string and a 'run' table")
+    if not data["points"]:
+        raise GranbrownError(f"{path}: 'points' is empty: no sweep point to report")
+    for i, point in enumerate(data["points"]):
+        if not isinstance(point, dict):
+            raise GranbrownError(f"{path}: point {i} is a {type(point).__name__}, not an object")
+        for key in _POINT_KEYS:
+            if not isinstance(point.get(key), dict):
+                raise GranbrownError(f"{path}: point {i} has no {key!r} object")
+        try:
+            from .parameters import Parameters
+            Parameters(**point["parameters"])
+        except (TypeError, ValueError) as err:
+            raise GranbrownError(f"{path}: point {i} parameters: {err}") from None
+    return data
+
+
+def _kind_name(kind):
+    return {dict: "JSON object", str: "string", list: "list"}.get(kind, "number")
 
 
 def _array(values):
@@ -117,10 +162,7 @@ class Results:
 
     @classmethod
     def load(cls, folder) -> "Results":
-        path = Path(folder) / "results.json"
-        if not path.is_file():
-            raise GranbrownError(f"no results.json in {folder}")
-        return cls(json.loads(path.read_text()), [path])
+        return cls(read_results(folder), [Path(folder) / "results.json"])
 
     def __repr__(self):
         return (f"Results(scene={self.scene['name']!r}, engine={self.engine!r}, points={len(self.points)}, "

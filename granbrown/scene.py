@@ -16,7 +16,7 @@ from types import MappingProxyType
 import numpy as np
 
 from .engines import engine_class, engine_names
-from .errors import SceneError
+from .errors import ParameterError, SceneError
 from .parameters import Parameters
 from .theory import epsilon, log_time_from_t_star, t_star_from_log_time
 from .validation import is_in, is_integer, is_one_of, is_positive, unknown_key_error, validate_table
@@ -25,20 +25,33 @@ OBSERVABLES = ("temperature_ratio", "msd", "fourth_moment", "velocity_distributi
 SYSTEM_KEYS = {"dimension": None, "mass_ratio": None, "alpha": None, "alpha_g": None,
                "size_ratio": 1.0, "solid_fraction": 0.0}
 TOP_KEYS = ("name", "engine", "description", "system", "run", "observe")
+#: engines that take run.s_max (outputs in log time); md and edmd place theirs in t*
+LOG_TIME_ENGINES = ("theory", "dsmc")
 
 #: the scalars run.target_error can name → the observable that produces each
 TARGET_QUANTITIES = {"temperature_ratio_plateau": "temperature_ratio", "reduced_diffusion": "diffusion",
                      "msd_final": "msd"}
 #: [run] keys → (default, check); an engine says which of them mean nothing to it
+#: seeds are 64-bit stream keys; edmd's replica seeds are 2^40·(seed + 1) + a replica index in an int64
+SEED_MAX = 2**64 - 1
+ENGINE_SEED_MAX = {"edmd": 2**22 - 1}
+#: longest t* (the theory's MSD ~ t* overflows float64 near 1e308) and log time s (the physical
+#: time e^s overflows beyond 700)
+MAX_T_STAR, MAX_S = 1e100, 700.0
+#: most output times (each is a float per series and trajectory in memory and results.json) and
+#: trajectories (10¹² DSMC trajectories are years of CPU time); the smallest relative target error
+MAX_SAMPLES, MAX_TRAJECTORIES, MIN_TARGET_ERROR = 10**6, 10**12, 1e-6
+#: hottest or coldest start T(0)/T_g(0) (beyond, the tracer's relaxation is a float64 overflow)
+MAX_INITIAL_RATIO = 1e6
 RUN_KEYS = {
-    "seed": (1, is_integer(0)),
-    "trajectories": (10000, is_integer(1)),
-    "t_star_max": (None, is_positive),
-    "s_max": (None, is_positive),
-    "t_star_min": (None, is_positive),
-    "samples": (40, is_integer(2)),
+    "seed": (1, is_integer(0, SEED_MAX)),
+    "trajectories": (10000, is_integer(1, MAX_TRAJECTORIES)),
+    "t_star_max": (None, is_in(0.0, MAX_T_STAR, low_open=True)),
+    "s_max": (None, is_in(0.0, MAX_S, low_open=True)),
+    "t_star_min": (None, is_in(0.0, MAX_T_STAR, low_open=True)),
+    "samples": (40, is_integer(2, MAX_SAMPLES)),
     "spacing": ("log", is_one_of("log", "linear")),
-    "initial_temperature_ratio": (1.0, is_positive),
+    "initial_temperature_ratio": (1.0, is_in(1.0 / MAX_INITIAL_RATIO, MAX_INITIAL_RATIO)),
     "initial_distribution": ("maxwellian", is_one_of("maxwellian", "uniform")),
     "target_error": (None, is_in(0.0, 1.0, low_open=True, high_open=True)),   # relative, of target_quantity
     "target_quantity": ("temperature_ratio_plateau", is_one_of(*TARGET_QUANTITIES)),
@@ -80,8 +93,11 @@ class Scene:
         eps = epsilon(p)
         if self.run["t_star_max"] is not None:
             if eps >= 1:
+                hint = ("set run.s_max instead" if self.engine in LOG_TIME_ENGINES else
+                        f"the {self.engine} engine places its outputs in t*, so choose parameters with epsilon < 1 "
+                        "(a larger mass_ratio or alpha_g), or run engine 'dsmc' with run.s_max")
                 raise SceneError(f"scene {self.name!r}: run.t_star_max needs epsilon < 1, but "
-                                 f"epsilon = {eps:.6g} at {p.to_dict()}; set run.s_max instead")
+                                 f"epsilon = {eps:.6g} at {p.to_dict()}; {hint}")
             top = self.run["t_star_max"]
             low = self.run["t_star_min"] or top * 1e-3
             t_star = np.geomspace(low, top, n) if spacing == "log" else np.linspace(top / n, top, n)
@@ -141,6 +157,9 @@ def from_dict(data: dict, source: str = "") -> Scene:
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise SceneError("a scene needs a non-empty string 'name'")
+    if "/" in name or "\\" in name or name in (".", ".."):
+        raise SceneError(f"scene name {name!r} must not be a path (it names the default folder runs/NAME); "
+                         "use letters, digits, '-' and '_'")
     observe = data.get("observe", {"quantities": ["temperature_ratio"]})
     if not isinstance(observe, dict):
         raise SceneError("[observe] must be a table")
@@ -160,8 +179,18 @@ def from_dict(data: dict, source: str = "") -> Scene:
         raise SceneError("[run] sets both t_star_max and s_max; set exactly one")
     if run["t_star_max"] is None and run["s_max"] is None:
         run["t_star_max"] = 10.0
+    top_key = "t_star_max" if run["t_star_max"] is not None else "s_max"
+    if run["t_star_min"] is not None and run["t_star_min"] >= run[top_key]:
+        raise ParameterError("run.t_star_min", f"below run.{top_key} = {run[top_key]:g} (the first output time)",
+                             run["t_star_min"])
     cls = engine_class(engine)
     _check_run_keys(cls, data.get("run", {}))
+    if run["target_error"] is not None and run["target_error"] < MIN_TARGET_ERROR:
+        raise ParameterError("run.target_error", f"at least {MIN_TARGET_ERROR:g} (a smaller relative error needs "
+                             f"more than the {MAX_TRAJECTORIES:.0e} trajectories a run can take)", run["target_error"])
+    if run["seed"] > ENGINE_SEED_MAX.get(engine, SEED_MAX):
+        raise ParameterError("run.seed", f"an integer in [0, {ENGINE_SEED_MAX[engine]}] for engine {engine!r} (its "
+                             "replica seeds, 2^40 (seed + 1) + the replica's index, must fit 64 bits)", run["seed"])
     options = validate_table(engine, data.get(engine, {}), cls.option_schema)
     scene = Scene(name=name, engine=engine, description=str(data.get("description", "")),
                   system=_validate_system(data.get("system", {})), run=run,
@@ -180,6 +209,8 @@ def builtin_names() -> list[str]:
 
 def apply_overrides(data: dict, overrides) -> dict:
     """`TABLE.KEY=VALUE` strings (VALUE in TOML: 2000, 0.5, true, "log", [0.9, 0.8]) set into a scene dict."""
+    if isinstance(overrides, str):       # one override given without its list
+        overrides = [overrides]
     for item in overrides or ():
         key, sep, value = item.partition("=")
         parts = key.strip().split(".")
@@ -204,9 +235,14 @@ def load(name_or_path: str | None = None, overrides=()) -> Scene:
     name_or_path = name_or_path or "default"
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
+        if path.is_dir():
+            raise SceneError(f"scene file {name_or_path} is a directory, not a TOML file")
         if not path.is_file():
             raise SceneError(f"scene file not found: {name_or_path}")
-        text, source = path.read_text(), str(path)
+        try:
+            text, source = path.read_text(), str(path)
+        except UnicodeDecodeError:
+            raise SceneError(f"{name_or_path}: not a text file (a scene is TOML text)") from None
     elif name_or_path in builtin_names():
         text = (resources.files("granbrown") / "scenes" / f"{name_or_path}.toml").read_text()
         source = f"builtin:{name_or_path}"

@@ -40,9 +40,12 @@ def positive(name, value) -> float:
     return in_range(name, value, 0.0, None, low_open=True)
 
 
-def integer(name, value, low=None) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or (low is not None and value < low):
-        raise ParameterError(name, "an integer" + ("" if low is None else f" >= {low}"), value)
+def integer(name, value, low=None, high=None) -> int:
+    if (isinstance(value, bool) or not isinstance(value, numbers.Integral) or (low is not None and value < low)
+            or (high is not None and value > high)):
+        allowed = ("an integer" + ("" if low is None else f" >= {low}")
+                   + ("" if high is None else f"{' and' if low is not None else ''} <= {high}"))
+        raise ParameterError(name, allowed, value)
     return int(value)
 
 
@@ -60,8 +63,8 @@ def boolean(name, value) -> bool:
 
 # --- checks for schemas: check(name, value) ------------------------------------------
 
-def is_integer(low=None):
-    return lambda name, v: integer(name, v, low)
+def is_integer(low=None, high=None):
+    return lambda name, v: integer(name, v, low, high)
 
 
 def is_in(low=None, high=None, low_open=False, high_open=False):

@@ -1,9 +1,39 @@
 """Independent units of work (replicas) run one after another or in worker processes."""
 import multiprocessing
 import os
+import sys
+from contextlib import contextmanager
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
+from ..errors import GranbrownError
 from ..parallel import distribute, world_size
+
+
+@contextmanager
+def _workers_skip_the_script():
+    """Start "spawn" workers that do not import the user's script. A spawned worker re-imports
+    `__main__` (by its file, or its module name under `python -m`) before it runs anything, so a
+    script that calls run_scene at its top level, without `if __name__ == "__main__":`, would run
+    again in every worker and break the pool. The units are granbrown functions, which need
+    nothing from `__main__`: while the workers start, `__main__` names no file to import."""
+    main = sys.modules.get("__main__")
+    saved = {k: main.__dict__[k] for k in ("__file__", "__spec__") if main is not None and k in main.__dict__}
+    try:
+        if saved:
+            main.__dict__.pop("__file__", None)
+            main.__spec__ = None
+        yield
+    finally:
+        if main is not None:
+            main.__dict__.pop("__file__", None)
+            main.__dict__.update(saved)
+
+
+def _check_not_bootstrapping():
+    """Under "spawn" (Windows): a worker re-importing a script that starts a run at its top level."""
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        raise GranbrownError("run_scene was called while a worker process was importing your script: put the "
+                             "calls under `if __name__ == \"__main__\":` (worker processes import the script again)")
 
 
 def run_units(function, arguments, workers, bar):
@@ -12,6 +42,7 @@ def run_units(function, arguments, workers, bar):
     are the same either way; they come back in the order of `arguments`."""
     if world_size() > 1:
         workers = 1
+    _check_not_bootstrapping()
     workers = min(workers or os.cpu_count() or 1, len(arguments))
     if workers <= 1:
         results = []
@@ -21,7 +52,8 @@ def run_units(function, arguments, workers, bar):
         return results
     ctx = multiprocessing.get_context("spawn")      # no fork after MPI or numba threads started here
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = [pool.submit(function, *args) for args in arguments]
+        with _workers_skip_the_script():            # the workers start at the submits
+            futures = [pool.submit(function, *args) for args in arguments]
         for future in as_completed(futures):
             future.result()
             bar.update(1)

@@ -1,5 +1,4 @@
 """A results folder → figures and a short Markdown report with the deviations from theory."""
-import json
 import math
 from pathlib import Path
 
@@ -8,6 +7,7 @@ import numpy as np
 from .. import theory
 from ..errors import GranbrownError
 from ..parameters import Parameters
+from ..results import read_results
 from ..theory import finite_mass
 from .figures import PANELS, SAME_POINT, SWEEP_PANELS, overlay_figures, series_figure, sweep_figure, velocity_figure
 from .paper_figures import paper_figures
@@ -49,6 +49,27 @@ def comparison_rows(results):
                 dev = (value - ref) / err if err else None
                 rows.append((label, key, ref_key, ref, value, err, dev))
     return rows
+
+
+def result_notes(results):
+    """One sentence for each result that is outside the domain where it can be compared with the
+    theory: a gas that left the HCS, correlated collisions above their limit, a theory
+    evaluated beyond its range. The run prints them with its results; report.md lists them."""
+    notes = []
+    for pt, label in zip(results["points"], point_labels(results["points"])):
+        scalars, theory_ = pt.get("scalars") or {}, pt.get("theory") or {}
+        if scalars.get("hcs_ok") is False:
+            why = scalars.get("hcs_reason") or "the homogeneity checks failed"
+            notes.append(f"{label}: the gas left the homogeneous cooling state (hcs_ok = false: {why}); the theory "
+                         "assumes a homogeneous gas, so compare these results with it only with care")
+        if scalars.get("dilute_ok") is False:
+            shift = scalars.get("backflow_temperature_shift_estimate")
+            notes.append(f"{label}: correlated collisions (not in the theory) shift T_inf/T_g by about "
+                         + (f"{100 * shift:+.2g} %" if isinstance(shift, (int, float)) else "more than 1 %")
+                         + " (dilute_ok = false); lower system.solid_fraction to compare with theory")
+        for note in theory_.get("notes") or ():
+            notes.append(f"{label}: theory: {note}")
+    return notes
 
 
 def point_parameters(pt):
@@ -123,10 +144,10 @@ def write_report(folder, compare=()):
     """Regenerate the figures of `folder`/results.json and write `folder`/report.md; with
     `compare` (other results folders), also overlay the points the engines share."""
     folder = Path(folder)
-    results = json.loads((folder / "results.json").read_text())
+    results = read_results(folder)
     figures = scene_figures(results, folder)
     if compare:
-        others = [json.loads((Path(c) / "results.json").read_text()) for c in compare]
+        others = [read_results(c) for c in compare]
         figures += overlay_figures([results, *others], folder)
     plan = results["plan"]
     lines = [f"# {results['scene']['name']} ({results['engine']})", "",
@@ -135,6 +156,9 @@ def write_report(folder, compare=()):
              "## Plan", "", "Simulated:", ""]
     lines += [f"- `{k}`: {why}" for k, why in plan.get("reasons", {}).items()]
     lines += ["", "Skipped:", ""] + [f"- `{k}`: {why}" for k, why in plan["skipped"].items()]
+    notes = result_notes(results)
+    if notes:
+        lines += ["", "## Warnings", ""] + [f"- **{note}**" for note in notes]
     rows = comparison_rows(results)
     if rows:
         lines += ["", "## Simulation against theory", "",

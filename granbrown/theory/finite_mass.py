@@ -155,8 +155,8 @@ def temperature_ratio_relaxation(times, p, gas="sonine", initial_ratio=1.0, cloc
         return times
     target = 2 * eps
 
-    def rhs(_, y):   # in ln γ, per unit of the chosen clock
-        return [-p.a * (float(tracer_cooling_rate(math.exp(y[0]), p, gas)) - target) / per_tau]
+    def rhs(_, y):   # in ln γ, per unit of the chosen clock (a trial step of the solver may overshoot: clipped)
+        return [-p.a * (float(tracer_cooling_rate(math.exp(min(y[0], 700.0)), p, gas)) - target) / per_tau]
 
     sol = solve_ivp(rhs, (0.0, float(times.max())), [math.log(initial_ratio)], t_eval=np.sort(times),
                     method="LSODA", rtol=1e-10, atol=1e-12)

@@ -60,10 +60,16 @@ def require_fp_domain(p):
     return eps
 
 
+#: longest time the closed forms take (the MSD grows like t and would overflow float64 near 1e308)
+MAX_TIME = 1e100
+
+
 def _nonnegative_times(name, t):
     t = np.asarray(t, dtype=float)
-    if np.any(~np.isfinite(t)) or np.any(t < 0):
-        raise ParameterError(name, "finite and >= 0", t.tolist() if t.ndim else float(t))
+    if np.any(~np.isfinite(t)) or np.any(t < 0) or np.any(t > MAX_TIME):
+        bad = t[~(np.isfinite(t) & (t >= 0) & (t <= MAX_TIME))]
+        raise ParameterError(name, f"finite, >= 0 and <= {MAX_TIME:g}",
+                             t.tolist() if t.size <= 4 else f"{t.size} values, among them {float(bad.flat[0])!r}")
     return t
 
 

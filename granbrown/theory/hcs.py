@@ -16,8 +16,11 @@ def sonine_a2(alpha_g, d):
 def enskog_chi(solid_fraction, d):
     """Enskog pair correlation at contact: disks (1 − 7φ/16)/(1−φ)², spheres (1 − φ/2)/(1−φ)³."""
     phi = np.asarray(solid_fraction, dtype=float)
-    if np.any((phi < 0) | (phi >= 1)):
-        raise ParameterError("solid_fraction", "in [0, 1)", solid_fraction)
+    if d not in (2, 3):
+        raise ParameterError("dimension", "2 or 3", d)
+    top = math.pi / (2 * math.sqrt(3)) if d == 2 else math.pi / (3 * math.sqrt(2))     # close packing
+    if np.any(~np.isfinite(phi) | (phi < 0) | (phi >= top)):
+        raise ParameterError("solid_fraction", f"in [0, {top:.4f}) (below close packing in d = {d})", solid_fraction)
     if d == 2:
         value = (1 - 7 * phi / 16) / (1 - phi) ** 2
     elif d == 3:

@@ -13,6 +13,22 @@ LEVELS = {
 }
 
 
+def domain_notes(p):
+    """Where a prediction at p is outside the range its formulas were made for (one sentence each)."""
+    from ..parameters import FLUID_LIMIT
+    notes = []
+    d = p.dimension
+    if p.solid_fraction > FLUID_LIMIT[d]:
+        notes.append(f"solid_fraction = {p.solid_fraction:g} is above {FLUID_LIMIT[d]:g}, where hard "
+                     f"{'disks' if d == 2 else 'spheres'} stop being a fluid: the Enskog chi "
+                     f"= {enskog_chi(p.solid_fraction, d):.4g} is an extrapolation")
+    a2 = sonine_a2(p.alpha_g, d)
+    if abs(a2) > 0.1:
+        notes.append(f"a2 = {a2:.3g} at alpha_g = {p.alpha_g:g}: the first-Sonine gas is a rough approximation "
+                     "this far from elastic")
+    return notes
+
+
 def summarize(p, t_star=None, initial_ratio=1.0):
     """Predictions at one parameter point; FP entries are None (with `fp_error`) when ε ≥ 1."""
     eps = fp.epsilon(p)
@@ -26,6 +42,7 @@ def summarize(p, t_star=None, initial_ratio=1.0):
         "temperature_ratio_maxwell": fm.hcs_temperature_ratio(p, "maxwell"),
         "temperature_ratio_sonine": fm.hcs_temperature_ratio(p, "sonine"),
         "levels": LEVELS,
+        "notes": domain_notes(p),
     }
     try:
         fp.require_fp_domain(p)
