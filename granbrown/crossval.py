@@ -2,8 +2,9 @@
 comparison with its deviation in standard errors and a verdict.
 
 A verdict is "agrees" within Z standard errors; "beyond the reference" when the difference
-is a stated physical effect the reference leaves out (its size given, or open-ended where
-the effect is the subject of a study); otherwise "DISAGREES", a bug until explained.
+is a stated physical effect the reference leaves out, within Z standard errors of its stated,
+finite size (every comparison here gives one, so a disagreement beyond the known effect fails);
+otherwise "DISAGREES", a bug until explained.
 `python scripts/study.py crossval --out docs/` writes docs/crossval.md from the full set;
 `pytest -m crossval` runs the fast set.
 """
@@ -11,13 +12,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+
+import numpy as np
 
 from . import theory
-from .api import run_quietly
+from .api import load_scene, run_quietly, run_scene
 from .engines.gas_tracers import without_momentum_share
+from .errors import DomainError
 from .parameters import Parameters
+from .results import Results
+from .theory.hydrodynamics import backflow_estimate
 
 Z = 4.0
+#: relative uncertainty of the measured mobility-excess slope of theory.hydrodynamics.backflow_estimate
+#: (3.5φ ± 15 %, docs/beyond_boltzmann.md)
+BACKFLOW_SLOPE_UNCERTAINTY = 0.15
 
 
 @dataclass(frozen=True)
@@ -30,7 +41,7 @@ class Check:
     reference_error: float = 0.0
     reference_name: str = "theory"
     known: str | None = None          # a physical effect the reference leaves out
-    allowance: float = 0.0            # its size (inf: open-ended, the subject of a study)
+    allowance: float = 0.0            # its size (finite in every comparison of COMPARISONS)
 
     @property
     def sigma(self):
@@ -122,29 +133,125 @@ def edmd_against_dsmc(gas_particles=400, tracers=2, replicas=60):
                   ref.series["msd_reduced_stderr"][-1], "dsmc (10⁵)")]
 
 
+def backflow_shift(p, solid_fraction):
+    """(predicted relative T∞/T_g shift of the correlated-collision law, the shift at the top of the
+    slope's uncertainty): ε → ε(1 + 3.5φ(1 + BACKFLOW_SLOPE_UNCERTAINTY)) in (1 − ε)/(1 − ε') − 1."""
+    ratio, shift = backflow_estimate(p, solid_fraction)
+    eps = theory.epsilon(p)
+    high = eps * (1 + ratio * (1 + BACKFLOW_SLOPE_UNCERTAINTY))
+    if high >= 1:
+        raise DomainError(f"the correlated-collision law gives no steady T∞/T_g at φ = {solid_fraction:g} "
+                          f"(ε' = {high:.3g} ≥ 1): no finite allowance; compare at a lower density")
+    return shift, (1 - eps) / (1 - high) - 1
+
+
 def edmd_dense_against_theory(solid_fraction=0.1, replicas=60, tracers=10):
-    """At φ = 0.1 the Boltzmann–Lorentz picture is expected to fail (docs/beyond_boltzmann.md)."""
+    """At φ = 0.1 the Boltzmann–Lorentz picture fails by measured amounts (docs/beyond_boltzmann.md):
+    relative to the gas flow, T∞/T_g exceeds theory by the correlated-collision law's shift; in the
+    lab frame, by that plus the temperature of riding the HCS vortices, which the run measures
+    (flow_temperature_ratio_plateau, added to the reference with its error). The allowance is the
+    law's shift at the top of its slope's uncertainty, so a disagreement beyond the known effects fails."""
     pt = run_quietly(_scene("edmd", {**FIG7, "solid_fraction": solid_fraction}, {"seed": 36, "t_star_max": 10.0},
                             {"gas_particles": 3025, "tracers": tracers, "replicas": replicas},
                             observe=("temperature_ratio", "msd"))).points[0]
     name = f"edmd at φ = {solid_fraction:g} (3025 disks, {tracers * replicas} trajectories) against theory at the measured ε"
+    ref = pt.theory["temperature_ratio_sonine"]
+    shift, high = backflow_shift(theory.at_epsilon(_params(pt), pt.scalars["epsilon_measured"]), solid_fraction)
     T, dT = without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_plateau"))
-    why = "correlated collisions and HCS vortices, beyond Boltzmann–Lorentz and Enskog (docs/beyond_boltzmann.md)"
-    return [Check(name, "T∞/T_g", T, dT, pt.theory["temperature_ratio_sonine"], reference_name="finite-Δ Sonine",
-                  known=why, allowance=math.inf)]
+    Tl, dTl = without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_local_plateau"))
+    Tf, dTf = without_momentum_share(pt, "temperature", *pt.scalar("flow_temperature_ratio_plateau"))
+    law = (f"correlated collisions, beyond Boltzmann–Lorentz and Enskog: the measured law gives {100 * shift:+.1f} % "
+           f"(at most {100 * high:+.1f} % with its slope's ±{100 * BACKFLOW_SLOPE_UNCERTAINTY:.0f} %, "
+           "docs/beyond_boltzmann.md)")
+    return [Check(name, "T∞/T_g relative to the gas flow", Tl, dTl, ref, reference_name="finite-Δ Sonine",
+                  known=law, allowance=high * ref),
+            Check(name, "T∞/T_g", T, dT, ref + Tf, dTf,
+                  reference_name="finite-Δ Sonine + riding the HCS vortices (the run's flow T/T_g)",
+                  known=law, allowance=high * ref)]
 
 
-def md_against_edmd(replicas=8):
-    """LAMMPS soft disks against exact hard disks on the md tracer scene (φ = 0.05)."""
-    system = dict(dimension=2, mass_ratio=0.2, alpha=0.8, alpha_g=0.95, solid_fraction=0.05)
-    common = {"gas_particles": 300, "tracers": 2, "replicas": replicas, "hcs_collisions": 10}
-    run = {"seed": 37, "t_star_max": 8.0, "samples": 20, "spacing": "linear"}
-    md = run_quietly(_scene("md", system, run, {**common, "max_overlap": 0.02}, ("temperature_ratio",))).points[0]
-    ed = run_quietly(_scene("edmd", system, run, {**common, "replicas": 4 * replicas},
-                            ("temperature_ratio",))).points[0]
-    name = f"md (LAMMPS, overlap 0.02, {replicas} replicas) against edmd ({4 * replicas}), 300 disks at φ = 0.05"
-    return [Check(name, "T∞/T_g", *md.scalar("temperature_ratio_plateau"), *ed.scalar("temperature_ratio_plateau"),
-                  reference_name="edmd")]
+def md_against_edmd(replicas=8, md=None, ed=None):
+    """LAMMPS soft disks against exact hard disks on the md tracer scene (φ = 0.05); md and ed:
+    finished runs of one point (Results) to compare instead, e.g. the accuracy-cost page's
+    resolved production and its edmd reference (scripts/study.py crossval reads them back)."""
+    if md is None or ed is None:
+        system = dict(dimension=2, mass_ratio=0.2, alpha=0.8, alpha_g=0.95, solid_fraction=0.05)
+        common = {"gas_particles": 300, "tracers": 2, "replicas": replicas, "hcs_collisions": 10}
+        run = {"seed": 37, "t_star_max": 8.0, "samples": 20, "spacing": "linear"}
+        observe = ("temperature_ratio", "msd", "diffusion")
+        md = run_quietly(_scene("md", system, run, {**common, "max_overlap": 0.02}, observe))
+        ed = run_quietly(_scene("edmd", system, run, {**common, "replicas": 4 * replicas}, observe))
+    md_scene, ed_scene = md.data["scene"], ed.data["scene"]
+    md, ed = md.points[0], ed.points[0]
+    o = md_scene["md"]
+    name = (f"md (LAMMPS, overlap {o['max_overlap']:g}, {o['steps_per_contact']:g} steps per contact, {o['replicas']} "
+            f"× {o['tracers']} tracers) against edmd ({ed_scene['edmd']['replicas']} × {o['tracers']}), "
+            f"{o['gas_particles']} disks at φ = {md.parameters['solid_fraction']:g}, momentum share "
+            f"{md.scalars['momentum_share']:.3f} divided out of both")
+    checks = []
+    for q, key, kind in (("T∞/T_g", "temperature_ratio_plateau", "temperature"), ("D*", "reduced_diffusion", "diffusion")):
+        if key in md.scalars and key in ed.scalars:
+            checks.append(Check(name, q, *without_momentum_share(md, kind, *md.scalar(key)),
+                                *without_momentum_share(ed, kind, *ed.scalar(key)), reference_name="edmd"))
+    return checks
+
+
+def _worst_frame(name, label, t, value, error, n, ref_t, ref, ref_error, ref_n):
+    """A whole curve as one Check: the frame where it deviates most from the reference curve
+    (interpolated in ln t* onto the frames, since each engine maps its frames through its own ε).
+
+    n, ref_n: the trajectories behind each curve. A heavy tracer's M v² (and, ballistically, its
+    |Δr|²) is chi-square distributed with d degrees of freedom, so over a few trajectories the
+    spread estimated from the sample is itself uncertain and smallest exactly where the sample
+    mean came out low. The error a frame is judged by is therefore at least the one the null
+    hypothesis implies: the reference's well-measured spread at this curve's n (pooled-variance
+    comparison), never less than the curve's own."""
+    t, value, error = map(np.asarray, (t, value, error))
+    x, ref_t = np.log(t), np.log(np.asarray(ref_t))
+    inside = (x >= ref_t[0]) & (x <= ref_t[-1])
+    r, dr = np.interp(x, ref_t, ref), np.interp(x, ref_t, ref_error)
+    error = np.maximum(error, dr * math.sqrt(ref_n / n))
+    z = np.where(inside, np.abs(value - r) / np.hypot(error, dr), -np.inf)
+    k = int(np.argmax(z))
+    return Check(name, f"{label}, worst of {int(inside.sum())} frames (t* = {t[k]:.3g})", float(value[k]),
+                 float(error[k]), float(r[k]), float(dr[k]), "edmd")
+
+
+def _kept(scene, overrides, folder):
+    """Run a scene, or read it back from `folder` when a finished run is there (None: a temporary run)."""
+    if folder is None:
+        return run_quietly(scene, overrides)
+    if (Path(folder) / "results.json").is_file():
+        return Results.load(folder)
+    return run_scene(scene, out=folder, overrides=overrides, progress=False, report=False)
+
+
+def md_scene_against_edmd(scene_name, replicas=16, edmd_replicas=400, runs=None):
+    """A built-in md scene at its own N, K and density against exact hard disks (edmd) there: the
+    whole T/T_g(t*) and MSD(t*) curves of every point. Both give the tracers' momentum to the gas,
+    so both carry the same finite-gas momentum share, divided out of both. runs: a folder where
+    the two runs are kept (and read back)."""
+    observe = 'observe.quantities=["temperature_ratio", "msd"]'
+    keep = (lambda engine: None) if runs is None else (lambda engine: Path(runs) / f"{scene_name}_{engine}")
+    md_res = _kept(scene_name, [f"md.replicas={replicas}", observe], keep("md"))
+    data = load_scene(scene_name, [observe]).to_dict()
+    data.pop("source", None)
+    gas = data.pop("md")
+    data.update(engine="edmd", edmd={k: gas[k] for k in ("gas_particles", "tracers", "hcs_collisions")}
+                | {"replicas": edmd_replicas})
+    ed_res = _kept(data, (), keep("edmd"))
+    checks = []
+    for md, ed in zip(md_res.points, ed_res.points):
+        name = (f"{scene_name} (md, {replicas} replicas) against edmd ({edmd_replicas}), α = {md.parameters['alpha']:g}, "
+                f"{gas['gas_particles']} disks, φ = {md.parameters['solid_fraction']:g}, momentum share "
+                f"{md.scalars['momentum_share']:.3f} divided out")
+        for key, label, quantity in (("temperature_ratio", "T/T_g(t*)", "temperature"),
+                                     ("msd_reduced", "MSD(t*)", "msd")):
+            a = without_momentum_share(md, quantity, np.asarray(md.series[key]), np.asarray(md.series[key + "_stderr"]))
+            b = without_momentum_share(ed, quantity, ed.series[key], ed.series[key + "_stderr"])
+            checks.append(_worst_frame(name, label, md.series["t_star"], *a, md.counters["trajectories"],
+                                       ed.series["t_star"], *b, ed.counters["trajectories"]))
+    return checks
 
 
 #: comparison → (function, in the fast set)
@@ -154,4 +261,8 @@ COMPARISONS = {
     "edmd-dsmc": (edmd_against_dsmc, False),
     "edmd-dense-theory": (edmd_dense_against_theory, False),
     "md-edmd": (md_against_edmd, False),
+    "fig7-md-edmd": (partial(md_scene_against_edmd, "fig7-md"), False),
+    "fig8-md-edmd": (partial(md_scene_against_edmd, "fig8-md"), False),
 }
+#: comparisons whose runs scripts/study.py crossval keeps in --runs (a second call reads them back)
+KEPT = ("fig7-md-edmd", "fig8-md-edmd")

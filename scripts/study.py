@@ -14,6 +14,7 @@ import argparse
 import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -33,7 +34,7 @@ from granbrown.engines.edmd.engine import EDMDEngine, replica_cooling_rate  # no
 from granbrown.engines.gas_tracers import tracer_gas_density, without_momentum_share  # noqa: E402
 from granbrown.engines.edmd.layout import TRACER, V  # noqa: E402
 from granbrown.parameters import Parameters  # noqa: E402
-from granbrown.results import write_rows  # noqa: E402
+from granbrown.results import Results, write_rows  # noqa: E402
 from granbrown.theory.finite_mass import temperature_ratio_relaxation  # noqa: E402
 from granbrown.theory.hydrodynamics import backflow_estimate, box_length, shear_instability_length  # noqa: E402
 
@@ -277,8 +278,11 @@ def _beyond_point(runs, phi, n, alpha_g, trajectories, seed):
     eq226 = float(theory.msd_reduced(pt.series["t_star"][-1], pm))
     share = pt.scalars["momentum_share"]
     T, dT = without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_plateau"))
-    Tl, dTl = without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_local_plateau"))
-    Tf, dTf = pt.scalar("flow_temperature_ratio_plateau")
+    # the local-flow estimators are off where their sampling noise (8M/N_g) swamps them (the plan says why)
+    local = "temperature_ratio_local_plateau" in pt.scalars
+    Tl, dTl = (without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_local_plateau")) if local
+               else (math.nan, math.nan))
+    Tf, dTf = pt.scalar("flow_temperature_ratio_plateau") if local else (math.nan, math.nan)
     D, dD = without_momentum_share(pt, "diffusion", *pt.scalar("reduced_diffusion"))
     ref_T = pt.theory["temperature_ratio_sonine"]
     ref_D = pt.theory["reduced_diffusion_maxwell"]
@@ -391,10 +395,19 @@ def crossval_report(args):
                        "Regenerate: `python scripts/study.py crossval --out docs/` (the fast subset runs in CI as "
                        "`pytest -m crossval`). Verdicts: *agrees* within 4 standard errors; *beyond the reference* "
                        "when the difference is a stated physical effect the reference leaves out (with its size); "
-                       "*DISAGREES* otherwise (a bug until explained). Errors are one standard error.", "",
+                       "*DISAGREES* otherwise (a bug until explained). Errors are one standard error. A whole curve "
+                       "(md against edmd) is one row, its frame of largest deviation; each frame is judged by at least the "
+                       "reference's spread at the curve's number of trajectories, since a tracer's M v² is chi-square "
+                       "distributed and a few trajectories underestimate their own error where their mean came out low.", "",
                        "| comparison | quantity | measured | reference | deviation | verdict |", "|---|---|---|---|---|---|"]
+    kept = Path(args.runs) / "accuracy_cost"
+    md_resolved = [kept / tag / "results.json" for tag in ("md_resolved_0.02", "edmd_ref_phi0.05_k10")]
     for name, (function, _) in crossval.COMPARISONS.items():
         print(f"running {name} ...", flush=True)
+        if name == "md-edmd" and all(f.is_file() for f in md_resolved):     # the accuracy-cost page's runs
+            function = partial(function, md=Results.load(md_resolved[0].parent), ed=Results.load(md_resolved[1].parent))
+        if name in crossval.KEPT:                                           # runs kept in --runs/crossval
+            function = partial(function, runs=Path(args.runs) / "crossval")
         for c in function():
             ref = f"{c.reference:.5g}" + (f" ± {c.reference_error:.2g}" if c.reference_error else "")
             lines.append(f"| {c.comparison} | {c.quantity} | {c.value:.5g} ± {c.error:.2g} | {c.reference_name}: {ref} | "
@@ -419,6 +432,8 @@ def main():
     cv = sub.add_parser("crossval", help="every comparison with its deviation and verdict (docs/crossval.md)")
     ac = sub.add_parser("accuracy-cost", help="error against wall time, every engine and knob (docs/accuracy_cost.md)")
     ac.add_argument("--quick", action="store_true", help="a small sweep (minutes) that checks the page's machinery")
+    ac.add_argument("--engines", choices=("all", "md"), default="all",
+                    help="md: rerun the md rows alone and read the others back from OUT/accuracy_cost.csv")
     for s in (mt, be, cv, ac):
         s.add_argument("--out", default="docs")
         s.add_argument("--runs", default="runs/study", help="where the runs are kept (resumable)")
