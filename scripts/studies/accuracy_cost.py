@@ -15,6 +15,7 @@ read back, an unfinished one is rerun from scratch so that its wall time is whol
 """
 from __future__ import annotations
 
+import csv
 import json
 import math
 import os
@@ -46,10 +47,16 @@ MD_RUN = {"t_star_max": 8.0, "t_star_min": 0.02, "samples": 40, "spacing": "line
 MD_GAS = dict(gas_particles=300, tracers=2, hcs_collisions=10)
 MD_FIDELITY = dict(max_overlap=0.02, steps_per_contact=20.0)
 MD_REPLICAS = 48
+#: the soft contact's bias resolved (issue 19 §3): the same point with 10 tracers per gas, at the
+#: production fidelity to ±1 % on T∞/T_g and ±3 % on D*, one cheaper and one stiffer to ±2 %
+#: (peak overlap, replicas), against edmd at the same N and K
+MD_RESOLVED_GAS = dict(gas_particles=300, tracers=10, hcs_collisions=10)
+MD_RESOLVED = ((0.05, 65), (0.02, 260), (0.005, 65))
+MD_RESOLVED_FAMILY = "md resolved, K = 10 (peak overlap σ)"
 EDMD_REFERENCE_REPLICAS = 2000
 REFERENCE_TRAJECTORIES = 2_000_000
 #: guide targets: relative errors of T∞/T_g and of D*
-TARGETS = {"T": (1e-2, 3e-3, 1e-3), "D": (3e-2, 1e-2, 3e-3)}
+TARGETS = {"T": (3e-2, 1e-2, 3e-3, 1e-3), "D": (3e-2, 1e-2, 3e-3)}
 EDMD_ANCHOR = "edmd, N = 3025, K = 150 (replicas)"
 MPIEXEC = Path(sys.executable).parent / "mpiexec"
 
@@ -140,6 +147,14 @@ def md_cases(quick):
         label = "" if value is None else ("off" if value is False else f"{value:g}")
         cases.append(Case("md", family, label, _scene(f"md_{knob}_{label}", "md", system, MD_RUN, options, 400 + i),
                           ref_tag))
+    ref_tag = f"edmd_ref_phi{MD_SYSTEM['solid_fraction']:g}_k{MD_RESOLVED_GAS['tracers']}"
+    refs[ref_tag] = Case("edmd", "md reference", ref_tag, _scene(
+        ref_tag, "edmd", MD_SYSTEM, MD_RUN, {**MD_RESOLVED_GAS, "replicas": 40 if quick else 1600}, 600), "self")
+    for i, (overlap, resolved_replicas) in enumerate(MD_RESOLVED[1:2] if quick else MD_RESOLVED):
+        options = {**MD_RESOLVED_GAS, **MD_FIDELITY, "max_overlap": overlap,
+                   "replicas": 8 if quick else resolved_replicas}
+        cases.append(Case("md", MD_RESOLVED_FAMILY, f"{overlap:g}",
+                          _scene(f"md_resolved_{overlap:g}", "md", MD_SYSTEM, MD_RUN, options, 610 + i), ref_tag))
     if not quick:                                   # MPI ranks: the baseline, each rank one core, one worker
         for ranks, per in ((1, 1), (2, 1), (2, 2)):
             options = {**MD_GAS, **MD_FIDELITY, "replicas": replicas, "workers": 1, "ranks_per_replica": per}
@@ -166,6 +181,16 @@ def run_case(case: Case, runs: Path) -> Results:
             raise RuntimeError(f"{case.tag} failed under mpiexec:\n{proc.stderr[-2000:]}")
         return Results.load(folder)
     return granbrown.run_scene(case.scene, out=folder, progress=False, report=False)
+
+
+def read_rows(path):
+    """The rows of a CSV this study wrote, numbers as floats (trajectories as ints)."""
+    def value(k, v):
+        if k in ("engine", "family", "setting", "tag"):
+            return v
+        return int(v) if k == "trajectories" else float(v)
+    with Path(path).open(newline="") as fh:
+        return [{k: value(k, v) for k, v in r.items()} for r in csv.DictReader(fh)]
 
 
 def wall_time(res: Results) -> float:
@@ -198,7 +223,7 @@ def bl_reference(res: Results):
 
 def row(case: Case, res: Results, refs: dict) -> dict:
     pt = res.points[0]
-    T, dT, D, dD = _scalars(pt, case.engine == "edmd")
+    T, dT, D, dD = _scalars(pt, case.engine in ("edmd", "md"))
     if case.reference == "bl":
         bl = refs["bl"]
         # edmd cools at its own measured ε: the theory there, corrected by the reference's ratio to it
@@ -207,8 +232,9 @@ def row(case: Case, res: Results, refs: dict) -> dict:
         refT, drefT, refD, drefD = bl["T"] * kT, bl["dT"] * kT, bl["D"] * kD, bl["dD"] * kD
     else:
         # exact hard disks at the same point, N and K: a change of the cooling rate by the soft
-        # contact is part of the md error, so both are compared as measured
-        refT, drefT, refD, drefD = _scalars(refs[case.reference].points[0], False)
+        # contact is part of the md error, so both are compared as measured (the same momentum
+        # share divided out of both)
+        refT, drefT, refD, drefD = _scalars(refs[case.reference].points[0], True)
     return {"engine": case.engine, "family": case.family, "setting": case.label, "tag": case.tag,
             "trajectories": pt.counters["trajectories"], "wall_s": wall_time(res),
             "epsilon": pt.theory.get("epsilon"), "T": T, "T_stderr": dT, "T_ref": refT, "T_ref_stderr": drefT,
@@ -450,15 +476,19 @@ def run(args):
     md, md_refs = md_cases(args.quick)
     for case in md_refs:
         refs[case.tag] = run_case(case, runs)
-    rows = []
-    for case in dsmc_cases(args.quick) + edmd_cases(args.quick) + md:
+    rows, cases = [], md
+    if args.engines == "all":
+        cases = dsmc_cases(args.quick) + edmd_cases(args.quick) + md
+    else:                                           # the other engines' rows as the page has them
+        rows = [r for r in read_rows(out / "accuracy_cost.csv") if r["engine"] != "md"]
+    for case in cases:
         r = row(case, run_case(case, runs), refs)
         rows.append(r)
         print(f"{r['family']:44s} {r['setting']:>8s} {r['wall_s']:8.1f} s  T {100 * r['T_rel_error']:+.3f} ± "
               f"{100 * r['T_rel_stderr']:.3f} %  D* {100 * r['D_rel_error']:+.2f} ± {100 * r['D_rel_stderr']:.2f} %",
               flush=True)
     many = Path(args.runs) / "many_tracers" / "results.json"
-    if many.is_file():                              # the 10^5-trajectory production, if it was run here
+    if many.is_file() and args.engines == "all":                              # the 10^5-trajectory production, if it was run here
         production = Results.load(many.parent)
         case = Case("edmd", EDMD_ANCHOR, f"R={production.points[0].counters['replicas']}", {"name": "many_tracers"},
                     "bl")
@@ -479,9 +509,19 @@ def run(args):
             "edmd": "1 tracer per gas is the paper's protocol; K tracers per gas divide the cost per trajectory by K.",
             "md": "MPI ranks: the baseline under `mpiexec -n R`, one worker per rank; R(P) is R ranks with P ranks per "
                   "replica (LAMMPS domain decomposition). The baseline's own row is 2 local workers without MPI. "
-                  "Tracer runs of this size resolve the soft contact's bias only where it is several per cent; "
-                  "`python scripts/fidelity_bias_md.py` measures it at resolving precision through the gas's cooling "
-                  "and collision rates (README: −0.4 ± 0.1 % on T∞/T_g at 2 % overlap and 10 steps per contact, the "
-                  "fidelity of fig7-md-paper), and `python scripts/soft_contact_bias.py` against exact hard disks."}
-    write_page(out, rows, bl, meta, "python scripts/study.py accuracy-cost --out docs/" + (" --quick" if args.quick else ""))
+                  f"The knob rows ({MD_REPLICAS} replicas of 2 tracers) resolve a bias only where it is several per "
+                  f"cent; the curve *{MD_RESOLVED_FAMILY}* resolves the soft contact's bias of the tracer itself: "
+                  f"{MD_RESOLVED_GAS['tracers']} tracers per gas, "
+                  + ", ".join(f"{r} replicas at {o:g} σ" for o, r in MD_RESOLVED)
+                  + f" (20 steps per contact), against edmd at the same N and K "
+                  f"({MD_RESOLVED_GAS['tracers']} tracers, 1600 replicas). Every md replica gives its tracers' momentum "
+                  "to the gas (total momentum zero to round-off, checked); the finite-gas momentum share, the same in "
+                  "md and edmd, is divided out of both. `python scripts/fidelity_bias_md.py` measures the bias through "
+                  "the gas's cooling and collision rates, and `python scripts/soft_contact_bias.py` against exact hard "
+                  "disks."}
+    command = "python scripts/study.py accuracy-cost --out docs/" + (" --quick" if args.quick else "")
+    if args.engines != "all":
+        meta["md"] += (f" The md rows were regenerated alone (`{command} --engines md`); the dsmc and edmd rows are "
+                       "read back from the CSV of the full run.")
+    write_page(out, rows, bl, meta, command)
     print(f"wrote {out / 'accuracy_cost.md'}, its CSV and three figures")
