@@ -85,6 +85,9 @@ class MDEngine(Engine):
                           f"{o['approach_speed']:g} v_g, {o['steps_per_contact']:g} steps per contact")
         plan_correlated_collisions(pp, p)
         plan_finite_gas_momentum(pp, p, o)
+        pp.on("momentum_to_gas", "the gas takes up the tracers' momentum when they get their velocities (total "
+                                 f"zero; a replica whose |V_cm| exceeds {names.MOMENTUM_ROUND_OFF:g} (T_g/m_g)^1/2 "
+                                 "is refused)")
         if o["rescale"]:
             pp.on("rescaled_hcs", f"all velocities rescaled every {o['rescale_every']} steps to T_g = 1; "
                                   "time mapped through the measured T_g")
