@@ -126,6 +126,25 @@ def prepare_output(out: Path, scene: Scene, resume=False):
         raise GranbrownError(f"cannot write into the output folder {out}: {err.strerror or err}") from None
 
 
+def kept_results(scene_or_path, folder, overrides=()):
+    """The finished run in `folder` when it is a run of this very scene (every setting the same),
+    else None: the studies keep their runs and read them back only where nothing changed."""
+    path = Path(folder) / "results.json"
+    if not path.is_file():
+        return None
+    res = rs.Results.load(folder)
+    wanted = _editable(load_scene(scene_or_path, overrides))
+    held = {k: v for k, v in res.data["scene"].items() if k != "source"}
+    same = json.dumps(rs.json_safe(wanted), sort_keys=True) == json.dumps(rs.json_safe(held), sort_keys=True)
+    return res if same else None
+
+
+def run_kept(scene_or_path, folder, overrides=()):
+    """kept_results, or the run made now in `folder` (quietly, no report)."""
+    return kept_results(scene_or_path, folder, overrides) or run_scene(
+        scene_or_path, out=folder, overrides=overrides, progress=False, report=False)
+
+
 def run_quietly(scene_or_path, overrides=()):
     """Run a scene with no progress bars and no report in a temporary folder that is removed
     afterwards: the studies and benchmarks that want numbers, not files."""

@@ -18,11 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from . import theory
-from .api import load_scene, run_quietly, run_scene
+from .api import load_scene, run_kept, run_quietly
 from .engines.gas_tracers import without_momentum_share
 from .errors import DomainError
 from .parameters import Parameters
-from .results import Results
 from .theory.hydrodynamics import backflow_estimate
 
 Z = 4.0
@@ -42,6 +41,7 @@ class Check:
     reference_name: str = "theory"
     known: str | None = None          # a physical effect the reference leaves out
     allowance: float = 0.0            # its size (finite in every comparison of COMPARISONS)
+    sign: int = 0                     # +1 / −1: the effect only raises / lowers the value; 0: either way
 
     @property
     def sigma(self):
@@ -55,7 +55,8 @@ class Check:
     def verdict(self):
         if abs(self.deviation) <= Z:
             return "agrees"
-        if self.known and abs(self.value - self.reference) <= Z * self.sigma + self.allowance:
+        diff = self.value - self.reference
+        if self.known and abs(diff) <= Z * self.sigma + self.allowance and diff * self.sign >= 0:
             return f"beyond the reference: {self.known}"
         return "DISAGREES"
 
@@ -164,10 +165,10 @@ def edmd_dense_against_theory(solid_fraction=0.1, replicas=60, tracers=10):
            f"(at most {100 * high:+.1f} % with its slope's ±{100 * BACKFLOW_SLOPE_UNCERTAINTY:.0f} %, "
            "docs/beyond_boltzmann.md)")
     return [Check(name, "T∞/T_g relative to the gas flow", Tl, dTl, ref, reference_name="finite-Δ Sonine",
-                  known=law, allowance=high * ref),
+                  known=law, allowance=high * ref, sign=+1),
             Check(name, "T∞/T_g", T, dT, ref + Tf, dTf,
                   reference_name="finite-Δ Sonine + riding the HCS vortices (the run's flow T/T_g)",
-                  known=law, allowance=high * ref)]
+                  known=law, allowance=high * ref, sign=+1)]
 
 
 def md_against_edmd(replicas=8, md=None, ed=None):
@@ -209,6 +210,8 @@ def _worst_frame(name, label, t, value, error, n, ref_t, ref, ref_error, ref_n):
     t, value, error = map(np.asarray, (t, value, error))
     x, ref_t = np.log(t), np.log(np.asarray(ref_t))
     inside = (x >= ref_t[0]) & (x <= ref_t[-1])
+    if not inside.any():
+        raise ValueError(f"{name}: no frame of the curve lies within the reference's t* range")
     r, dr = np.interp(x, ref_t, ref), np.interp(x, ref_t, ref_error)
     error = np.maximum(error, dr * math.sqrt(ref_n / n))
     z = np.where(inside, np.abs(value - r) / np.hypot(error, dr), -np.inf)
@@ -218,12 +221,8 @@ def _worst_frame(name, label, t, value, error, n, ref_t, ref, ref_error, ref_n):
 
 
 def _kept(scene, overrides, folder):
-    """Run a scene, or read it back from `folder` when a finished run is there (None: a temporary run)."""
-    if folder is None:
-        return run_quietly(scene, overrides)
-    if (Path(folder) / "results.json").is_file():
-        return Results.load(folder)
-    return run_scene(scene, out=folder, overrides=overrides, progress=False, report=False)
+    """Run a scene, or read it back from `folder` when a finished run of it is there (None: a temporary run)."""
+    return run_quietly(scene, overrides) if folder is None else run_kept(scene, folder, overrides)
 
 
 def md_scene_against_edmd(scene_name, replicas=16, edmd_replicas=400, runs=None):

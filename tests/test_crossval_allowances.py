@@ -28,6 +28,7 @@ def _dense_point(T, T_local, T_flow):
     (1.18, 1.18, 0.0, True),                    # no effect at all: agrees
     (1.70, 1.60, 0.10, False),                  # 35 % above theory relative to the flow: beyond the law
     (1.90, 1.30, 0.10, False),                  # a lab-frame excess the measured flow does not explain
+    (1.00, 1.00, 0.0, False),                   # 15 % below: the law only raises T, so not its effect
 ])
 def test_dense_edmd_passes_only_by_the_measured_law(monkeypatch, T, T_local, T_flow, passes):
     point = _dense_point(T, T_local, T_flow)

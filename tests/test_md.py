@@ -313,8 +313,9 @@ def test_backflow_estimate_grows_with_density_and_warns():
 
 @pytest.mark.crossval
 def test_edmd_agrees_with_md_on_the_same_tracer_scene(tracer_run, tmp_path):
-    """The same scene by exact hard disks: agreement within 4σ plus each engine's stated
-    finite-gas momentum share (the soft-contact bias itself is below these errors)."""
+    """The same scene by exact hard disks: agreement within 4σ; both give the tracers' momentum
+    to the gas, so both carry the same finite-gas momentum share (the soft-contact bias itself is
+    below these errors)."""
     md, _ = tracer_run
     data = tomllib.loads(TRACER_SCENE)
     data["engine"] = "edmd"
@@ -352,11 +353,15 @@ def test_tracer_momentum_goes_to_the_gas_so_late_times_match_hard_disks(tmp_path
     ed = run_points(momentum_scene("edmd", 150), tmp_path / "edmd")[0]
     assert md.scalars["centre_of_mass_speed_max"] < names.MOMENTUM_ROUND_OFF
     assert md.scalars["momentum_share"] == pytest.approx(50 / 249) == ed.scalars["momentum_share"]
+    # 12 tracers' chi-square samples underestimate their own error where they come out low: each
+    # md error is at least edmd's spread at md's trajectories (crossval._worst_frame)
+    null = math.sqrt(ed.counters["trajectories"] / md.counters["trajectories"])
     a, ea = md.scalar("temperature_ratio_plateau")
     b, eb = ed.scalar("temperature_ratio_plateau")
-    assert abs(a - b) < Z * math.hypot(ea, eb), (a, ea, b, eb)
+    assert abs(a - b) < Z * math.hypot(max(ea, eb * null), eb), (a, ea, b, eb)
     d = np.asarray(md.series["msd_reduced"]) - ed.series["msd_reduced"]
-    e = np.hypot(md.series["msd_reduced_stderr"], ed.series["msd_reduced_stderr"])
+    eb = np.asarray(ed.series["msd_reduced_stderr"])
+    e = np.hypot(np.maximum(md.series["msd_reduced_stderr"], eb * null), eb)
     assert np.all(np.abs(d) < Z * e), (md.series["msd_reduced"], ed.series["msd_reduced"])
 
 
@@ -364,7 +369,7 @@ def test_a_history_with_momentum_is_refused(tmp_path):
     """The check behind the fix: a replica whose V_cm is not round-off is an error, not a result."""
     from granbrown.engines.md.engine import check_momentum
     ok = {names.GAS_TEMPERATURE: np.ones(3), "v_vcmx": np.array([0.0, 1e-16, -2e-16]), "v_vcmy": np.zeros(3)}
-    check_momentum(ok, tmp_path)
+    assert check_momentum(ok, tmp_path) == pytest.approx(2e-16)
     bad = {**ok, "v_vcmx": np.array([0.0, 1e-16, 3e-3])}
     with pytest.raises(MDError, match="centre-of-mass speed 0.003"):
         check_momentum(bad, tmp_path)

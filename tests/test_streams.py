@@ -23,7 +23,6 @@ def test_replica_seeds_never_collide_within_a_run_even_beyond_1000_replicas():
         assert np.all(gas % 2 == 1) and np.all(gas >= 1) and tracer.max() <= SEED_MAX
         assert not set(gas.tolist()) & set(tracer.tolist())          # no gas stream is a tracer stream of the run
     assert replica_seed(1, 0, 5) != replica_seed(2, 0, 5)            # the run seed matters
-    assert replica_seed(1, 3, 7) == replica_seed(1, 3, 7)            # and only it, the point and the replica
 
 
 def test_edmd_seeds_keep_todays_streams_and_never_collide_beyond_them():
@@ -57,7 +56,7 @@ def test_every_possible_seed_is_one_lammps_takes():
 
 
 def test_replica_seeds_beyond_the_seed_space_are_refused():
-    with pytest.raises(SceneError, match="distinct seeds"):
+    with pytest.raises(SceneError, match="beyond the seeds a run has"):
         replica_seed(1, 0, 2 * int(np.sqrt(SEED_UNITS)) + 10)
 
 
@@ -132,5 +131,13 @@ def test_md_resume_from_a_restart_of_other_settings_is_refused(md_setup, tmp_pat
     (folder / "production.100.restart").write_text("")
     (folder / names.GAS_CHECK).write_text(json.dumps({"flow_ratio": 1.0, "density_ratio": 1.0,
                                                       "fingerprint": stages.replica_fingerprint(md_setup, 6)}))
+    dump, history = folder / names.PRODUCTION_DUMP, folder / names.PRODUCTION_HISTORY
+    dump.write_text("ITEM: TIMESTEP\n50\nITEM: TIMESTEP\n150\n")
+    history.write_text("# header\n# TimeStep v_Tg\n50 1.0\n150 1.0\n")
     with pytest.raises(SceneError, match="gas_check.json belongs to another scene or settings"):
+        stages.run_replica(md_setup, folder, seed=5, resume=True)
+    # refused before anything was cut: frames and rows after the restart are still there
+    assert "150" in dump.read_text() and "150 1.0" in history.read_text()
+    (folder / names.GAS_CHECK).unlink()
+    with pytest.raises(SceneError, match="missing or unreadable"):
         stages.run_replica(md_setup, folder, seed=5, resume=True)

@@ -19,7 +19,10 @@ def fingerprint(settings) -> str:
 def check_fingerprint(stored, expected, path, what="checkpoint"):
     """Refuse to resume from `path` (a `what`) unless it was written with these settings: `stored` is
     the fingerprint it holds (None: none), `expected` this run's. Raises SceneError, one line."""
-    if stored is None or str(stored) != str(expected):
+    if stored is None:
+        raise SceneError(f"{path} holds no settings fingerprint (written by an earlier granbrown), so it cannot be "
+                         "resumed; run without --resume to redo it, or into a new --out")
+    if str(stored) != str(expected):
         raise SceneError(f"{path} belongs to another scene or settings (this {what} was written with other "
                          "settings than this run's); run without --resume to redo it, or into a new --out")
 

@@ -94,8 +94,8 @@ def without_momentum_share(point, quantity, *values):
 
 def replica_seed(scene_seed, point, replica):
     """The seed of replica `replica` of point `point` in a run with run.seed = scene_seed: odd, in
-    [1, SEED_MAX − SEED_HEADROOM], and one-to-one in (point, replica) for any number of points and
-    replicas that fit SEED_UNITS, so no two replicas of one run ever share a stream. (point, replica)
+    [1, SEED_MAX − SEED_HEADROOM], and one-to-one in (point, replica) while the Cantor index of the
+    pair fits SEED_UNITS (point + replica up to about 30 000), so no two replicas of one run ever share a stream. (point, replica)
     is paired into one index (Cantor), which a permutation keyed by the scene seed (a Feistel network
     with keys from numpy's SeedSequence, cycle-walked into SEED_UNITS) scatters, so that neighbouring
     replicas do not get neighbouring seeds."""
@@ -104,8 +104,8 @@ def replica_seed(scene_seed, point, replica):
         raise ValueError(f"point and replica must be >= 0; got {point}, {replica}")
     u = (point + replica) * (point + replica + 1) // 2 + replica
     if u >= SEED_UNITS:
-        raise SceneError(f"replica {replica} of point {point} is beyond the {SEED_UNITS} distinct seeds a run "
-                         "has; ask for fewer replicas or points")
+        raise SceneError(f"replica {replica} of point {point} is beyond the seeds a run has (point + replica up to "
+                         f"about {int(math.sqrt(2 * SEED_UNITS))}); ask for fewer replicas or points")
     keys = [int(k) for k in np.random.SeedSequence(int(scene_seed)).generate_state(4, np.uint32)]
     x = _feistel(u, keys)
     while x >= SEED_UNITS:          # cycle-walking keeps the permutation one-to-one on [0, SEED_UNITS)

@@ -33,6 +33,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: 
 import numpy as np  # noqa: E402
 
 import granbrown  # noqa: E402
+from granbrown.api import kept_results  # noqa: E402
 from granbrown.cost import apply_target, duration, project_scene  # noqa: E402
 from granbrown.engines.base import replicas_at_once  # noqa: E402
 from granbrown.engines.gas_tracers import without_momentum_share  # noqa: E402
@@ -168,9 +169,10 @@ def md_cases(quick):
 
 def run_case(case: Case, runs: Path) -> Results:
     folder = runs / case.tag
-    if (folder / "results.json").is_file():
-        return Results.load(folder)
-    shutil.rmtree(folder, ignore_errors=True)       # an unfinished run starts again: its wall time stays whole
+    kept = kept_results(case.scene, folder)         # read back only a finished run of this very scene
+    if kept is not None:
+        return kept
+    shutil.rmtree(folder, ignore_errors=True)       # an unfinished or other run starts again: its wall time stays whole
     print(f"  running {case.tag} ...", flush=True)
     if case.mpi_ranks:
         code = ("import json, sys; from granbrown.api import run_scene; "

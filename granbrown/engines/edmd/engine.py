@@ -23,7 +23,6 @@ from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, hcs_ve
                            momentum_share, plan_correlated_collisions, plan_finite_gas_momentum, stream_seed,
                            tracer_gas_density, tracer_observables, validate_tracers)
 from ..workers import run_replicas
-from .advice import run_with_advice
 from .dump import write_tracer_dump
 from .replica import EDMDSetup, run_replica
 
@@ -318,7 +317,7 @@ def _run_and_save(setup, seed, path, settings, resume):
         with np.load(path) as data:
             check_fingerprint(data["fingerprint"], settings, path, "edmd replica")
         return path
-    rec = run_with_advice(run_replica, setup, seed)       # advice that fits the scene's settings
+    rec = run_replica(setup, seed)
     scalars = {k: v for k, v in rec.items() if k not in _ARRAYS + _OPTIONAL}
     return save_npz(path, fingerprint=settings, record=json.dumps(scalars),
                     **{k: rec[k] for k in _ARRAYS + _OPTIONAL})

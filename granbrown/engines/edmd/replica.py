@@ -84,6 +84,14 @@ def _gas_energy(S, d):
     return 0.5 * float(np.sum(Q[gas, MASS, None] * P[gas, V:V + d] ** 2))
 
 
+def _collapse_remedy(collapse_time):
+    """A remedy that is not already in place."""
+    if collapse_time > 0:
+        return (f"the TC model was on (edmd.collapse_time = {collapse_time:g} mean free times) and did not prevent "
+                "it: raise edmd.collapse_time (at most 1), or lower system.solid_fraction or raise system.alpha_g")
+    return "set edmd.collapse_time > 0 (the TC model: collisions elastic within t_c of the last; default 1e-06)"
+
+
 def _check(status, g, c, setup, stage):
     if status == K.OK:
         return
@@ -93,11 +101,12 @@ def _check(status, g, c, setup, stage):
         raise InelasticCollapseError(
             f"inelastic collapse in the {stage} stage: particles {i} and {j} collided {COLLAPSE_RUN} times in a "
             f"row, each within {COLLAPSE_GUARD:g} mean free times of the last, at {mft:.6g} mean free times; "
-            "set edmd.collapse_time > 0 (the TC model: collisions elastic within t_c of the last)")
+            + _collapse_remedy(setup.collapse_time))
     if status == K.BUDGET:
         raise SimulationError(f"the {stage} stage used its budget of {setup.max_events} events without reaching "
                               f"its end (at {g[K.G_CLOCK] * setup.collision_frequency:.6g} mean free times); "
-                              "raise edmd.max_events_per_particle")
+                              "raise edmd.max_events_per_collision (the event budget per expected collision of "
+                              "each particle)")
     raise SimulationError(f"the gas is at rest in the {stage} stage (T_g = 0): there is no collision clock")
 
 

@@ -153,11 +153,10 @@ class MDEngine(Engine):
         # rank 0 (or the only process) reads the dumps LAMMPS wrote
         trajs = [read_dump(f / names.PRODUCTION_DUMP, contact.dt, atom_type=names.TRACER_TYPE) for f in folders]
         thermos = [read_thermo(f / names.PRODUCTION_HISTORY) for f in folders]
-        for f, th in zip(folders, thermos):
-            check_momentum(th, f)
-        return self._results(p, pp, setup, n, records, trajs, thermos)
+        vcm_max = max(check_momentum(th, f) for f, th in zip(folders, thermos))
+        return self._results(p, pp, setup, n, records, trajs, thermos, vcm_max)
 
-    def _results(self, p, pp, setup, n, records, trajs, thermos):
+    def _results(self, p, pp, setup, n, records, trajs, thermos, vcm_max):
         dt = setup.contact.dt
         steps = trajs[0].steps
         if any(t.steps.shape != steps.shape or np.any(t.steps != steps) for t in trajs):
@@ -183,7 +182,7 @@ class MDEngine(Engine):
         scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, epsilon_source=eps_source,
                        epsilon_fit=zeta_fit / scale, epsilon_fit_stderr=zeta_err / scale, hcs_ok=hcs_ok,
                        momentum_share=momentum_share(p, self.scene.options),
-                       centre_of_mass_speed_max=max(centre_of_mass_speed(th).max() for th in thermos),
+                       centre_of_mass_speed_max=vcm_max,
                        hcs_reason=reason, box_over_shear_length=box_ratio,
                        flow_ratio_max=flow_max, density_ratio_max=density_max)
         gas = {"time": tgrid.tolist(), "gas_temperature": tg_grid.tolist(),
@@ -216,8 +215,9 @@ def centre_of_mass_speed(thermo):
 def check_momentum(thermo, folder):
     """Refuse a replica whose total momentum is not zero to round-off (the gas must take up the
     tracers' momentum, lammps_inputs/production.in): a lab-frame tracer temperature would count
-    M V_cm², which grows against T_g as T_g(0)/T_g(t)."""
+    M V_cm², which grows against T_g as T_g(0)/T_g(t). Returns the largest |V_cm|/(T_g/m_g)^½."""
     worst = float(centre_of_mass_speed(thermo).max())
     if not worst <= names.MOMENTUM_ROUND_OFF:
         raise MDError(f"{folder}: centre-of-mass speed {worst:.3g} (T_g/m_g)^1/2, above the round-off bound "
                       f"{names.MOMENTUM_ROUND_OFF:g}: the total momentum is not zero (see production.in)")
+    return worst

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.observables import homogeneity
-from ...errors import MDError
+from ...errors import MDError, SceneError
 from ...parallel import is_unit_root, unit_comm
 from ...theory.hydrodynamics import box_length
 from ..checkpoints import check_fingerprint, fingerprint
@@ -115,6 +115,15 @@ def _trim_history(path: Path, last_step: int):
     path.write_text("".join(header + rows))
 
 
+def _read_gas_check(folder: Path) -> dict:
+    path = folder / names.GAS_CHECK
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        raise SceneError(f"{path} is missing or unreadable, so {folder} cannot be resumed; run without --resume "
+                         "to redo it, or into a new --out") from None
+
+
 def replica_fingerprint(setup: MDSetup, seed: int) -> str:
     """What a finished or interrupted replica folder must match to be resumed: its set-up and seed."""
     return fingerprint({"setup": asdict(setup), "seed": int(seed)})
@@ -150,11 +159,11 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
     if resume and restarts and (folder / names.GAS_RESTART).exists():
         latest = restarts[-1]
         resumed_from = _step_of(latest)
+        gas_check = _read_gas_check(folder)             # checked before a byte of the folder changes
+        check_fingerprint(gas_check.pop("fingerprint", None), settings, folder / names.GAS_CHECK, "md gas stage")
         if is_unit_root():
             _trim_dump(dump, resumed_from)
             _trim_history(history, resumed_from)
-        gas_check = json.loads((folder / names.GAS_CHECK).read_text())
-        check_fingerprint(gas_check.pop("fingerprint", None), settings, folder / names.GAS_CHECK, "md gas stage")
         mid = time.perf_counter()
         prod_check = run_stage("production", folder, names.lammps_vars(resume=1, resume_from=latest, **production),
                                names.PRODUCTION_INPUT)
