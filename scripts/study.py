@@ -401,7 +401,8 @@ def crossval_report(args):
                        "distributed and a few trajectories underestimate their own error where their mean came out low.", "",
                        "| comparison | quantity | measured | reference | deviation | verdict |", "|---|---|---|---|---|---|"]
     kept = Path(args.runs) / "accuracy_cost"
-    md_resolved = [kept / tag / "results.json" for tag in ("md_resolved_0.02", "edmd_ref_phi0.05_k10")]
+    md_resolved = [kept / tag / "results.json" for tag in (accuracy_cost.MD_RESOLVED_TAG.format(
+        overlap=accuracy_cost.MD_FIDELITY["max_overlap"]), accuracy_cost.MD_RESOLVED_REFERENCE_TAG)]
     for name, (function, _) in crossval.COMPARISONS.items():
         print(f"running {name} ...", flush=True)
         if name == "md-edmd" and all(f.is_file() for f in md_resolved):     # the accuracy-cost page's runs

@@ -144,6 +144,16 @@ def _feistel(x, keys):
     return (left << half) | right
 
 
+def combined_rate(rates, errors):
+    """(mean of the replicas' fitted rates, its standard error): the larger of the fits' own errors
+    combined and, with three replicas or more, the replicas' scatter."""
+    rates, errors = np.asarray(rates, float), np.asarray(errors, float)
+    err = float(np.sqrt(np.sum(errors**2)) / len(rates))
+    if len(rates) >= 3:
+        err = max(err, float(rates.std(ddof=1) / math.sqrt(len(rates))))
+    return float(rates.mean()), err
+
+
 #: the measured ε replaces the nominal one only when the cooling fit resolves it: its standard
 #: error at most this fraction of ε (of the larger of the nominal and the fitted value)
 EPSILON_RESOLUTION = 0.05

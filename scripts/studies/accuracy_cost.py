@@ -54,6 +54,9 @@ MD_REPLICAS = 48
 MD_RESOLVED_GAS = dict(gas_particles=300, tracers=10, hcs_collisions=10)
 MD_RESOLVED = ((0.05, 65), (0.02, 260), (0.005, 65))
 MD_RESOLVED_FAMILY = "md resolved, K = 10 (peak overlap σ)"
+#: the resolved production run and its edmd reference (scripts/study.py crossval reads them back)
+MD_RESOLVED_TAG = "md_resolved_{overlap:g}"
+MD_RESOLVED_REFERENCE_TAG = f"edmd_ref_phi{MD_SYSTEM['solid_fraction']:g}_k{MD_RESOLVED_GAS['tracers']}"
 EDMD_REFERENCE_REPLICAS = 2000
 REFERENCE_TRAJECTORIES = 2_000_000
 #: guide targets: relative errors of T∞/T_g and of D*
@@ -148,14 +151,14 @@ def md_cases(quick):
         label = "" if value is None else ("off" if value is False else f"{value:g}")
         cases.append(Case("md", family, label, _scene(f"md_{knob}_{label}", "md", system, MD_RUN, options, 400 + i),
                           ref_tag))
-    ref_tag = f"edmd_ref_phi{MD_SYSTEM['solid_fraction']:g}_k{MD_RESOLVED_GAS['tracers']}"
+    ref_tag = MD_RESOLVED_REFERENCE_TAG
     refs[ref_tag] = Case("edmd", "md reference", ref_tag, _scene(
         ref_tag, "edmd", MD_SYSTEM, MD_RUN, {**MD_RESOLVED_GAS, "replicas": 40 if quick else 1600}, 600), "self")
     for i, (overlap, resolved_replicas) in enumerate(MD_RESOLVED[1:2] if quick else MD_RESOLVED):
         options = {**MD_RESOLVED_GAS, **MD_FIDELITY, "max_overlap": overlap,
                    "replicas": 8 if quick else resolved_replicas}
         cases.append(Case("md", MD_RESOLVED_FAMILY, f"{overlap:g}",
-                          _scene(f"md_resolved_{overlap:g}", "md", MD_SYSTEM, MD_RUN, options, 610 + i), ref_tag))
+                          _scene(MD_RESOLVED_TAG.format(overlap=overlap), "md", MD_SYSTEM, MD_RUN, options, 610 + i), ref_tag))
     if not quick:                                   # MPI ranks: the baseline, each rank one core, one worker
         for ranks, per in ((1, 1), (2, 1), (2, 2)):
             options = {**MD_GAS, **MD_FIDELITY, "replicas": replicas, "workers": 1, "ranks_per_replica": per}

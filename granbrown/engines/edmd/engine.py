@@ -19,7 +19,7 @@ from ...theory.hydrodynamics import box_length, number_density, shear_instabilit
 from ...validation import is_boolean, is_in, is_integer, is_positive
 from ..base import Engine, PointResult, Work, replicas_at_once
 from ..checkpoints import check_fingerprint, fingerprint, save_npz
-from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, hcs_verdict, ignored_run_keys,
+from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, combined_rate, hcs_verdict, ignored_run_keys,
                            momentum_share, plan_correlated_collisions, plan_finite_gas_momentum, stream_seed,
                            tracer_gas_density, tracer_observables, validate_tracers)
 from ..workers import run_replicas
@@ -297,10 +297,7 @@ def measured_epsilon(p, density, records):
     over the replicas; the error is the larger of the fits' own (combined) and, with three replicas
     or more, the replicas' scatter."""
     fits = np.array([replica_cooling_rate(rec) for rec in records])
-    zeta = float(fits[:, 0].mean())
-    err = float(np.sqrt(np.sum(fits[:, 1] ** 2)) / len(fits))
-    if len(fits) >= 3:
-        err = max(err, float(fits[:, 0].std(ddof=1) / math.sqrt(len(fits))))
+    zeta, err = combined_rate(fits[:, 0], fits[:, 1])
     scale = 2 * p.a * float(theory.friction_coefficient(p, density, 1.0))
     return zeta / scale, err / scale
 

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 
+from ..gas_tracers import combined_rate
 from . import names
 
 
@@ -23,11 +24,7 @@ def measured_cooling_rate(thermos, dt, rescaled):
         slope, err = _slope(x, y)
         rates.append(scale * slope)
         errors.append(abs(scale) * err)
-    rates, errors = np.array(rates), np.array(errors)
-    err = float(np.sqrt(np.sum(errors**2)) / len(rates))
-    if len(rates) >= 3:
-        err = max(err, float(rates.std(ddof=1) / math.sqrt(len(rates))))
-    return float(rates.mean()), err
+    return combined_rate(rates, errors)
 
 
 def _slope(x, y):
