@@ -24,7 +24,7 @@ from .errors import GranbrownError
 ENV_FILE = "GRANBROWN_CALIBRATION"
 #: edmd calibration grid (d = 2): solid fractions and cell sizes at N = 3025, plus one larger N
 EDMD_PHI = (0.001, 0.01, 0.1)
-EDMD_CELLS = (1.0, 3.0)
+EDMD_CELLS = (2.0, 8.0, 24.0)
 EDMD_N, EDMD_LARGE_N = 3025, 30250
 #: md calibration: solid fractions of a 3025-disk LAMMPS gas
 MD_PHI = (0.001, 0.05)
@@ -121,8 +121,8 @@ def _edmd(quick, say):
             grid.append({"dimension": 2, "phi": phi, "N": EDMD_N, "cell_particles": cells,
                          "collisions_per_s": r["collisions_per_s"]})
             say(f"  edmd N = {EDMD_N}, phi = {phi:g}, {cells:g} per cell: {r['collisions_per_s']:.3g} collisions/s")
-    small = next(r["collisions_per_s"] for r in grid if r["phi"] == 0.01 and r["cell_particles"] == 1.0)
-    large = throughput(EDMD_LARGE_N, 0.01, 3 * collisions, 1.0)["collisions_per_s"]
+    small = next(r["collisions_per_s"] for r in grid if r["phi"] == 0.01 and r["cell_particles"] == 8.0)
+    large = throughput(EDMD_LARGE_N, 0.01, 3 * collisions, 8.0)["collisions_per_s"]
     beta = math.log(small / large) / math.log(EDMD_LARGE_N / EDMD_N)
     say(f"  edmd N = {EDMD_LARGE_N}, phi = 0.01: {large:.3g} collisions/s (cost per collision ~ N^{beta:.2f})")
     return {"grid": grid, "reference_N": EDMD_N, "size_exponent": beta}

@@ -1,56 +1,113 @@
 #!/usr/bin/env python
 """Event-driven hard-disk throughput (one core), memory per particle, and the paper protocol's
-cost on 2 cores next to the md engine's.
+cost on 2 cores next to the md engine's; an A/B against an older engine and where the time goes.
 
 Collisions per second of a 2D gas at α_g = 0.99 (the HCS, with its exact rescalings), for
 N = 3025 at φ = 0.00104, 0.01 and 0.1 and for N = 10⁵ and 10⁶ at φ = 0.01 (how the cost per
-collision grows with N); then one replica of the paper's protocol (scene fig7: 3025 disks,
-one tracer, t* to 10), timed, projected to its 2 × 501 runs on 2 cores.
+collision grows with N), each at the engine's automatic cell size; then one replica of the
+paper's protocol (scene fig7: 3025 disks, one tracer, t* to 10), timed, projected to its
+2 × 501 runs on 2 cores.
 
---breakdown: where the time goes at N = 3025. The cell side changes how many cell crossings
-each collision costs and how many pairs each prediction tests; a least-squares fit of
-wall/collision = a·(crossings/collision) + b over cell sizes at one density gives the cost of
-a crossing event (a) and of a collision with its two predictions (b), and so the fastest
-this algorithm can be at that density.
+--against REV: the same gases with the engine of git revision REV (a worktree of it beside this
+checkout), old and new timed alternately in fresh processes, `--rounds` times each, so that the
+machine's drift (±15 % between runs here) falls on both; medians and their ratio.
 
-    python scripts/bench_edmd.py [--collisions 1000000] [--skip-large] [--breakdown]
+--breakdown: where the time goes at N = 3025, for this engine and (with --against) the old one
+side by side. The cell size changes how many crossings each collision costs and how many pairs
+each prediction tests; a least-squares fit over cell sizes and densities of
+wall/collision = q·(crossings + stale events) + b·(pair tests) + c gives the cost of an event's
+calendar and bookkeeping (q), of one pair test (b) and of a collision besides its tests (c).
+
+    python scripts/bench_edmd.py [--collisions 1000000] [--skip-large]
+    python scripts/bench_edmd.py --against 8912757 [--rounds 3] [--breakdown]
 """
 import argparse
+import json
 import math
+import os
+import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
-import numba as nb
 import numpy as np
 
-
-from granbrown.api import load_scene
-from granbrown.engines.edmd import calendar, replica as R
-from granbrown.engines.edmd.engine import EDMDEngine
-from granbrown.engines.edmd.throughput import throughput
-
+ROOT = Path(__file__).resolve().parents[1]
+#: the last commit with the linked-list cells (before the cell slots of issue 20)
+OLD_ENGINE = "8912757"
 #: the md engine's projection for the same statistics (fig7-md-paper; docs/cluster.md)
 MD_PROJECTED_HOURS = 598.0          # 1195 core-hours on 2 cores (scripts/bench_scale.py)
+#: the densities of the A/B and their cell sizes in the old engine (its own "auto": 3 below φ = 0.02, else 1)
+AB_CASES = ((1.04e-3, 3.0), (0.01, 3.0), (0.1, 1.0))
+#: the cell sizes of the breakdown, per density
+BREAKDOWN_CELLS = {1.04e-3: (1.0, 3.0, 8.0, 16.0, 24.0, 32.0), 0.01: (1.0, 3.0, 8.0, 16.0), 0.1: (0.5, 1.0, 2.0, 3.0, 6.0)}
+
+_SNIPPET = """
+import json, sys
+from granbrown.engines.edmd.throughput import throughput
+print(json.dumps(throughput(int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]))))
+"""
+
+
+def timed(tree, n, phi, collisions, cells):
+    """throughput() of the engine in source tree `tree`, in a fresh process."""
+    out = subprocess.run([sys.executable, "-c", _SNIPPET, str(n), repr(phi), str(collisions), repr(cells)],
+                         cwd=tree, env={**os.environ, "PYTHONPATH": str(tree)}, capture_output=True, text=True)
+    if out.returncode:
+        raise SystemExit(f"{tree}: {out.stderr.strip().splitlines()[-1]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def worktree(rev):
+    """A checkout of `rev` beside this one (made once)."""
+    path = Path(f"/tmp/granbrown-bench-{rev}")
+    if not path.is_dir():
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), rev], check=True,
+                       capture_output=True)
+    return path
+
+
+def auto_cells(phi):
+    from granbrown.engines.edmd.engine import cells_for
+    return cells_for({"cell_particles": "auto"}, phi)
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--collisions", type=int, default=1_000_000)
     ap.add_argument("--skip-large", action="store_true", help="only N = 3025")
-    ap.add_argument("--breakdown", action="store_true", help="only the time per crossing and per collision")
+    ap.add_argument("--against", metavar="REV", help=f"A/B against the engine of this git revision (e.g. {OLD_ENGINE})")
+    ap.add_argument("--rounds", type=int, default=3, help="alternating runs per engine and gas in the A/B")
+    ap.add_argument("--breakdown", action="store_true", help="the time per event, per pair test and per collision")
     args = ap.parse_args()
+    old = worktree(args.against) if args.against else None
     if args.breakdown:
-        return breakdown(args.collisions)
-    cases = [(3025, 1.04e-3, 3.0), (3025, 0.01, 1.0), (3025, 0.1, 1.0)]
+        return breakdown(args.collisions, old)
+    if old is not None:
+        return ab(old, args.collisions, args.rounds)
+    throughputs(args)
+
+
+def throughputs(args):
+    cases = [(3025, 1.04e-3), (3025, 0.01), (3025, 0.1)]
     if not args.skip_large:
-        cases += [(100_000, 0.01, 1.0), (1_000_000, 0.01, 1.0)]
-    print(f"{'N':>8s} {'phi':>8s} {'cells':>6s} {'collisions':>11s} {'wall s':>7s} {'coll/s':>10s} "
-          f"{'events/coll':>11s} {'bytes/particle':>14s}")
-    for n, phi, cp in cases:
-        r = throughput(n, phi, args.collisions, cp)
-        print(f"{r['N']:8d} {r['phi']:8.5f} {r['cells_per_side']:6d} {r['collisions']:11d} {r['wall_s']:7.2f} "
-              f"{r['collisions_per_s']:10.3g} {r['events_per_collision']:11.2f} {r['bytes_per_particle']:14.0f}",
-              flush=True)
-    # one replica of the paper protocol, timed, and the projection to 2 x 501 runs on 2 cores
+        cases += [(100_000, 0.01), (1_000_000, 0.01)]
+    print(f"{'N':>8s} {'phi':>8s} {'per cell':>8s} {'cells':>6s} {'collisions':>11s} {'wall s':>7s} {'coll/s':>10s} "
+          f"{'us/coll':>8s} {'events/coll':>11s} {'bytes/particle':>14s}")
+    for n, phi in cases:
+        r = timed(ROOT, n, phi, args.collisions, auto_cells(phi))
+        print(f"{r['N']:8d} {r['phi']:8.5f} {r['cell_particles']:8g} {r['cells_per_side']:6d} {r['collisions']:11d} "
+              f"{r['wall_s']:7.2f} {r['collisions_per_s']:10.3g} {1e6 / r['collisions_per_s']:8.2f} "
+              f"{r['events_per_collision']:11.2f} {r['bytes_per_particle']:14.0f}", flush=True)
+    paper_protocol()
+
+
+def paper_protocol():
+    """One replica of fig7 timed on one core, projected to its 2 × 501 runs on 2 cores."""
+    from granbrown.api import load_scene
+    from granbrown.engines.edmd import replica as R
+    from granbrown.engines.edmd.engine import EDMDEngine
     scene = load_scene("fig7", ["system.alpha=0.9"])
     setup = EDMDEngine.setup_for(scene, scene.points()[0])
     R.run_replica(setup, 1)                                                   # compile everything once
@@ -65,55 +122,64 @@ def main():
           f"for the md engine (x{MD_PROJECTED_HOURS / hours:.0f})")
 
 
-@nb.njit(cache=True)
-def _calendar_churn(heap, hk, where, updates, seed):
-    """The calendar's part of an event: the earliest particle gets a new, later time."""
-    np.random.seed(seed)
-    for _ in range(updates):
-        calendar.set_key(heap, hk, where, heap[0], hk[0] + np.random.exponential(heap.shape[0]))
+def ab(old, collisions, rounds):
+    print(f"A/B at N = 3025, {collisions} collisions per run, {rounds} alternating rounds; "
+          f"old = {old.name} (its cell sizes), new = this checkout (auto cell sizes)")
+    print(f"{'phi':>8s} {'old cells':>9s} {'old coll/s (runs)':>34s} {'new cells':>9s} {'new coll/s (runs)':>34s} "
+          f"{'new/old':>8s}")
+    for phi, old_cells in AB_CASES:
+        new_cells = auto_cells(phi)
+        a, b = [], []
+        for _ in range(rounds):
+            a.append(timed(old, 3025, phi, collisions, old_cells)["collisions_per_s"])
+            b.append(timed(ROOT, 3025, phi, collisions, new_cells)["collisions_per_s"])
+        ma, mb = statistics.median(a), statistics.median(b)
+        runs = lambda v: f"{statistics.median(v):.3g} ({', '.join(f'{x:.3g}' for x in v)})"   # noqa: E731
+        print(f"{phi:8.5f} {old_cells:9g} {runs(a):>34s} {new_cells:9g} {runs(b):>34s} {mb / ma:8.2f}", flush=True)
 
 
-def calendar_update_ns(n=3025, updates=10_000_000):
-    heap, hk, where = np.empty(n, np.int64), np.empty(n), np.empty(n, np.int64)
-    calendar.build(heap, hk, where, np.random.default_rng(1).exponential(n, n))
-    _calendar_churn(heap, hk, where, 1000, 1)
-    start = time.perf_counter()
-    _calendar_churn(heap, hk, where, updates, 2)
-    return 1e9 * (time.perf_counter() - start) / updates
+def _fit(rows):
+    A = np.array([[r["crossings_per_collision"] + r["stale_per_collision"], r["tests"], 1.0] for r in rows])
+    y = np.array([r["us"] for r in rows])
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    return coef, float(np.sqrt(np.mean((y - A @ coef) ** 2)))
 
 
-def breakdown(collisions, n=3025):
-    """Fit wall/collision = a·(events other than collisions) + b·(pair tests) + c over cell
-    sizes and densities. A collision predicts 2 particles over 3^d cells, a crossing scans the
-    3^(d−1) cells of the new layer, a stale event predicts 1 particle: with k particles per cell
-    that is k·(2·9 + 3·crossings + 9·stale) pair tests per collision in 2D."""
-    print(f"{'phi':>8s} {'cell particles':>14s} {'crossings/coll':>14s} {'stale/coll':>10s} {'tests/coll':>10s} "
-          f"{'us/coll':>8s} {'coll/s':>9s}")
-    rows = []
-    throughput(n, 0.01, collisions // 10, 1.0)                           # compiled
-    for phi, sizes in ((1.04e-3, (1.0, 2.0, 3.0, 5.0, 8.0, 12.0)), (0.01, (1.0, 2.0, 4.0)), (0.1, (0.5, 1.0, 2.0, 3.0))):
+def breakdown(collisions, old=None, n=3025):
+    """Counts per collision and wall per collision over cell sizes; the fit of q, b and c. A
+    collision predicts 2 particles over 3^d cells, a crossing scans the 3^(d−1) cells of the new
+    layer, a stale event predicts 1 particle: with k particles per cell that is
+    k·(2·9 + 3·crossings + 9·stale) pair tests per collision in 2D."""
+    trees = [("new", ROOT)] + ([("old", old)] if old else [])
+    rows = {name: [] for name, _ in trees}
+    print(f"{'phi':>8s} {'per cell':>8s} " + " ".join(
+        f"{name + ' ' + col:>{w}s}" for name, _ in trees
+        for col, w in (("crossings/coll", 18), ("stale/coll", 14), ("tests/coll", 14), ("us/coll", 11))))
+    for phi, sizes in BREAKDOWN_CELLS.items():
         for cp in sizes:
-            r = throughput(n, phi, collisions, cp)
-            k = n / r["cells_per_side"] ** 2
-            x, st = r["crossings_per_collision"], r["stale_per_collision"]
-            tests = k * (18 + 3 * x + 9 * st)
-            us = 1e6 * r["wall_s"] / r["collisions"]
-            rows.append((x + st, tests, us, phi))
-            print(f"{phi:8.5f} {cp:14g} {x:14.2f} {st:10.2f} {tests:10.1f} {us:8.2f} {r['collisions_per_s']:9.3g}",
-                  flush=True)
-    A = np.array([[e, t, 1.0] for e, t, _, _ in rows])
-    y = np.array([u for _, _, u, _ in rows])
-    (a, b, c), *_ = np.linalg.lstsq(A, y, rcond=None)
-    resid = y - A @ np.array([a, b, c])
-    print(f"fit over {len(rows)} runs (rms residual {np.sqrt(np.mean(resid ** 2)):.2f} us/collision): "
-          f"{1e3 * a:.0f} ns per crossing or stale event (calendar and bookkeeping), {1e3 * b:.1f} ns per pair test, "
-          f"{1e3 * c:.0f} ns per collision besides its tests", flush=True)
-    print(f"one calendar update of the earliest event (binary heap, N = {n}): {calendar_update_ns(n):.0f} ns", flush=True)
-    for phi in sorted({r[3] for r in rows}):
-        best = min((r for r in rows if r[3] == phi), key=lambda r: r[2])
-        print(f"  phi = {phi:g}: fastest measured {best[2]:.2f} us/collision ({1e6 / best[2]:.3g}/s), of which "
-              f"{100 * a * best[0] / best[2]:.0f} % events, {100 * b * best[1] / best[2]:.0f} % pair tests, "
-              f"{100 * c / best[2]:.0f} % the collision itself", flush=True)
+            line = f"{phi:8.5f} {cp:8g} "
+            for name, tree in trees:
+                r = timed(tree, n, phi, collisions, cp)
+                k = n / r["cells_per_side"] ** 2
+                r["tests"] = k * (18 + 3 * r["crossings_per_collision"] + 9 * r["stale_per_collision"])
+                r["us"] = 1e6 * r["wall_s"] / r["collisions"]
+                rows[name].append(r)
+                line += (f"{r['crossings_per_collision']:18.2f} {r['stale_per_collision']:14.2f} {r['tests']:14.1f} "
+                         f"{r['us']:11.2f} ")
+            print(line, flush=True)
+    for name, _ in trees:
+        (q, b, c), rms = _fit(rows[name])
+        print(f"{name}: fit over {len(rows[name])} runs (rms residual {rms:.2f} us/collision): q = {1e3 * q:.0f} ns per "
+              f"crossing or stale event (calendar and bookkeeping), b = {1e3 * b:.1f} ns per pair test, "
+              f"c = {1e3 * c:.0f} ns per collision besides its tests", flush=True)
+        for phi in BREAKDOWN_CELLS:
+            best = min((r for r in rows[name] if r["phi"] == phi), key=lambda r: r["us"])
+            events = best["crossings_per_collision"] + best["stale_per_collision"]
+            print(f"  phi = {phi:g}: fastest {best['us']:.2f} us/collision ({1e6 / best['us']:.3g}/s) at "
+                  f"{best['cell_particles']:g} per cell, {best['crossings_per_collision']:.2f} crossings and "
+                  f"{best['tests']:.0f} pair tests per collision: {100 * q * events / best['us']:.0f} % events, "
+                  f"{100 * b * best['tests'] / best['us']:.0f} % pair tests, {100 * c / best['us']:.0f} % the "
+                  f"collision itself", flush=True)
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ def test_elastic_gas_conserves_energy_and_momentum_and_never_overlaps():
     su, _, nu = gas_setup(n=1000, phi=0.1)
     S, g, c, prm, ip = R.new_gas(su, 1)
     e0, p0 = R._gas_energy(S, 2), momentum(S, 2)
-    R.advance_to(S, g, c, prm, ip, 2000.0 / nu, su, "test")             # 2000 collisions per disk: 10⁶
+    R.advance_to(S, g, c, prm, ip, 2100.0 / nu, su, "test")             # ~2100 collisions per disk: ≥ 10⁶
     assert c[K.C_COLLISIONS] >= 10**6
     assert abs(R._gas_energy(S, 2) / e0 - 1) < 1e-12
     assert np.all(np.abs(momentum(S, 2) - p0) < 1e-10 * math.sqrt(e0))
@@ -59,6 +59,29 @@ def test_collision_rate_against_enskog(phi):
     rates = np.array(rates)
     err = rates.std(ddof=1) / math.sqrt(rates.size)
     assert abs(rates.mean() - 1.0) < Z * err + 0.005, (rates.mean(), err)
+
+
+def test_a_box_one_or_two_cells_wide_collides_as_often_as_a_fine_grid():
+    """40 disks at the paper's density fill a box of 1 or 2 cells of the default size: every
+    image of a neighbour is scanned, so the gas collides as often as on a grid of 6 × 6 cells.
+    (A box narrower than 3 cells used to be one cell scanned with the minimum image at the time
+    of prediction, which misses the pairs that meet across the box: 6 collisions where 1000
+    were due.)"""
+    counts = {}
+    for cells in (24.0, 10.0, 1.0):
+        runs = []
+        for seed in range(1, 9):
+            su, _, nu = gas_setup(n=40, phi=1.04e-3, cell_particles=cells)
+            S, g, c, prm, ip = R.new_gas(su, seed)
+            R.advance_to(S, g, c, prm, ip, 100.0 / nu, su, "test")
+            runs.append(float(c[K.C_COLLISIONS]))
+        counts[int(ip[K.I_M])] = np.array(runs)
+    assert set(counts) == {1, 2, 6}
+    fine = counts[6]
+    assert fine.mean() > 0.9 * 40 * 100 / 2                              # Enskog's ν·N·C/2 = 2000
+    for m in (1, 2):
+        err = math.hypot(counts[m].std(ddof=1), fine.std(ddof=1)) / math.sqrt(fine.size)
+        assert abs(counts[m].mean() - fine.mean()) < Z * err, (m, counts[m].mean(), fine.mean(), err)
 
 
 def test_elastic_gas_is_maxwellian():
@@ -103,7 +126,15 @@ def test_haffs_law_with_the_theory_cooling_rate():
     assert abs(rates.mean() - zeta) < Z * err + abs(3 * a2 / 16) * zeta, (rates.mean(), zeta, err)
 
 
+#: the first Sonine approximation's a2 is known to overestimate the HCS's at strong dissipation;
+#: at α_g = 0.5 (2D, 100 disks) both the old and the new kernel measured 2⟨c⁴⟩/⟨c²⟩² − 1
+#: = 0.057 ± 0.003 (120 runs each), i.e. a2 ≈ 0.068 after the finite-N factor, 18 % below 0.083
+SONINE_A2_ACCURACY = 0.25
+
+
 def test_strongly_inelastic_gas_fourth_moment_is_one_plus_a2():
+    """⟨c⁴⟩/⟨c²⟩² = 2(1 + a2) per disk in 2D. The kinetic energy is fixed at each sample, so
+    the sample ratio's mean is N/(N + 1) of the distribution's (a Maxwellian's exactly)."""
     alpha_g, phi = 0.5, 0.01
     p = Parameters(2, 1.0, 1.0, alpha_g, solid_fraction=phi)
     n = 100
@@ -121,7 +152,10 @@ def test_strongly_inelastic_gas_fourth_moment_is_one_plus_a2():
         moments.append(np.mean(samples))
     moments = np.array(moments)
     err = moments.std(ddof=1) / math.sqrt(moments.size)
-    assert abs(moments.mean() - (1 + theory.sonine_a2(alpha_g, 2))) < Z * err, (moments.mean(), err)
+    a2 = theory.sonine_a2(alpha_g, 2)
+    expected = (1 + a2) * n / (n + 1)
+    assert abs(moments.mean() - expected) < Z * err + SONINE_A2_ACCURACY * a2, (moments.mean(), expected, err)
+    assert moments.mean() - n / (n + 1) > Z * err                     # the HCS is not Maxwellian: a2 > 0 resolved
 
 
 # --- the tracer ------------------------------------------------------------------------

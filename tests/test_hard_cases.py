@@ -303,7 +303,8 @@ def test_collapse_advice_fits_the_collapse_time_in_use(tmp_path, monkeypatch):
 def test_event_budget_advice_names_an_option_that_exists(tmp_path):
     from granbrown.engines.edmd.engine import EDMDEngine
     with pytest.raises(USER_ERRORS) as caught:
-        run_points(_scene("edmd", D2, dict(t_star_max=2.0), {**EDMD_TINY, "max_events_per_collision": 2}), tmp_path)
+        run_points(_scene("edmd", D2, dict(t_star_max=2.0), {**EDMD_TINY, "max_events_per_collision": 2,
+                                                                    "cell_particles": 1.0}), tmp_path)
     named = re.findall(r"edmd\.(\w+)", str(caught.value))
     assert named and all(k in EDMDEngine.option_schema for k in named), str(caught.value)
 

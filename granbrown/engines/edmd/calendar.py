@@ -7,7 +7,7 @@ O(log N); the earliest event is (heap[0], hk[0]).
 import numba as nb
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def sift_up(heap, hk, where, k):
     i, t = heap[k], hk[k]
     while k > 0:
@@ -21,7 +21,7 @@ def sift_up(heap, hk, where, k):
     where[i] = k
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def sift_down(heap, hk, where, k):
     n = heap.shape[0]
     i, t = heap[k], hk[k]
@@ -40,7 +40,7 @@ def sift_down(heap, hk, where, k):
     where[i] = k
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def set_key(heap, hk, where, i, t):
     """Give particle i the event time t and restore the heap."""
     k = where[i]

@@ -1,16 +1,24 @@
-"""Columns of the particle tables: one row per particle (array of structures), the fields every
-pair test reads in one 64-byte row, the rest beside it.
+"""Columns of the particle tables and fields of the cell slots.
 
+Per particle (authoritative, row i is particle i):
 P (float64, N × 8): position at the last update, velocity, last update time, diameter.
 Q (float64, N × 4): mass, clock of the last collision, pending collision time, next crossing.
-I (int64, N × 12): periodic image, collision count, near-collapse run, cell, previous in the
-cell list, pending partner and its count when predicted, crossing code, tracer flag.
-Beside them: nxt (next in the cell list), key and where (the calendar), heap, head (per cell)
-and nbr (per cell, its 3^d neighbour cells).
+I (int64, N × 13): periodic image, collision count, near-collapse run, cell, slot in the cell,
+pending partner and its count when predicted, crossing code, tracer flag.
+
+Per cell (a copy of what a pair test reads, stored by cell so that scanning a cell is a loop
+over contiguous floats): F (float64, cells × fields × capacity) holds, for the count[c]
+particles of cell c, field by field, position, velocity, last update time, radius and particle
+number. A crossing moves a particle by swap-remove and append.
 """
 X, V, TU, DIAM = 0, 3, 6, 7
 NP = 8
 MASS, LAST, CT, XT = 0, 1, 2, 3
 NQ = 4
-IMG, CNT, RAPID, CELL, PRV, CJ, CC, XD, TRACER = 0, 3, 4, 5, 8, 9, 10, 11, 12
+IMG, CNT, RAPID, CELL, SLOT, CJ, CC, XD, TRACER = 0, 3, 4, 5, 8, 9, 10, 11, 12
 NI = 13
+
+
+def slot_fields(d):
+    """Fields of a cell slot: position (d), velocity (d), update time, radius, particle number."""
+    return 2 * d + 3

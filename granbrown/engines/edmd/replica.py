@@ -16,7 +16,7 @@ from analysis.observables import homogeneity
 from ...errors import InelasticCollapseError, SimulationError
 from ...theory.hydrodynamics import box_length
 from ..gas_tracers import GasTracerSetup
-from . import kernel as K
+from . import cells, kernel as K
 from .layout import CNT, DIAM, MASS, TRACER, TU, V, X
 
 #: rescale all velocities when T_g has fallen to this (then T_g = 1 again)
@@ -50,8 +50,8 @@ class EDMDSetup(GasTracerSetup):
 
 
 def cell_grid(setup, L):
-    """(cells per side M, cell side w, single): cells of about cell_particles gas particles, at
-    least one contact distance wide; fewer than 3 per side → one cell (all pairs)."""
+    """(cells per side M, cell side w): cells of about cell_particles gas particles, at least one
+    contact distance wide (a small box may be 1 or 2 cells wide: cells.py scans every image)."""
     d = setup.dimension
     reach = max(1.0, 0.5 * (1.0 + setup.tracer_diameter))
     if L <= 2 * reach:
@@ -59,13 +59,11 @@ def cell_grid(setup, L):
                               f"({2 * reach:.4g}): more gas particles or a lower solid fraction")
     n = setup.gas_particles / L**d
     w = max(reach, (setup.cell_particles / n) ** (1.0 / d))
-    m = int(L / w)
-    if m < 3:
-        return 1, L, True
-    return m, L / m, False
+    m = max(1, int(L / w))
+    return m, L / m
 
 
-def _parameters(setup, L, w, m, single):
+def _parameters(setup, L, w, m):
     prm = np.zeros(K.N_P)
     prm[K.P_L], prm[K.P_W] = L, w
     prm[K.P_E_GG], prm[K.P_E_GT] = setup.alpha_g, setup.alpha
@@ -73,7 +71,7 @@ def _parameters(setup, L, w, m, single):
     prm[K.P_GUARD] = COLLAPSE_GUARD / setup.collision_frequency
     prm[K.P_T_LOW] = RESCALE_BELOW
     ip = np.zeros(K.N_I, np.int64)
-    ip[K.I_D], ip[K.I_M], ip[K.I_SINGLE] = setup.dimension, m, int(single)
+    ip[K.I_D], ip[K.I_M] = setup.dimension, m
     ip[K.I_MAX_EVENTS], ip[K.I_COLLAPSE_RUN] = setup.max_events, COLLAPSE_RUN
     return prm, ip
 
@@ -114,11 +112,11 @@ def new_gas(setup, seed):
     """The gas at T_g = 1 with zero momentum, positions by random insertion, events scheduled."""
     d, n = setup.dimension, setup.gas_particles
     L = box_length(n, setup.solid_fraction, d)
-    m, w, single = cell_grid(setup, L)
-    S = K.new_tables(n, m, d, single)
-    P, Q, I, nxt, key, where, heap, head, nbr, layer = S
-    prm, ip = _parameters(setup, L, w, m, single)
-    placed = K.random_insert(P, I, nxt, head, nbr, seed, STREAM_POSITIONS, prm, ip, INSERT_TRIES)
+    m, w = cell_grid(setup, L)
+    S = K.new_tables(n, m, d, L, _slots(n / m**d))
+    P, Q, I = S[0], S[1], S[2]
+    prm, ip = _parameters(setup, L, w, m)
+    placed = cells.random_insert(P, I, S[K.S_NBR], seed, STREAM_POSITIONS, L, w, m, d, INSERT_TRIES)
     if placed < n:
         raise SimulationError(f"random insertion placed only {placed} of {n} disks at solid fraction "
                               f"{setup.solid_fraction:g}; lower system.solid_fraction")
@@ -128,8 +126,24 @@ def new_gas(setup, seed):
     g = np.zeros(K.N_G)
     g[K.G_ENERGY] = _gas_energy(S, d)
     prm[K.P_DOF] = d * n
-    K.schedule_all(*S, 0.0, prm, ip)
+    schedule(S, 0.0, prm, ip)
     return S, g, np.zeros(K.N_C, np.int64), prm, ip
+
+
+def _slots(mean):
+    """Slots per cell for a mean occupancy: room for a Poisson fluctuation of 3σ and 2 more
+    (a cell that fills up later gets more: the run is not interrupted)."""
+    return int(mean + 3.0 * math.sqrt(mean) + 2)
+
+
+def schedule(S, t, prm, ip):
+    """Every particle into its cell and its events predicted from t (kernel.schedule_all),
+    the cells grown first if one would not hold its particles."""
+    while True:
+        need = K.schedule_all(*S, t, prm, ip)
+        if need == 0:
+            return
+        K.room(S, _slots(need))
 
 
 def advance_to(S, g, c, prm, ip, clock_end, setup, stage, ids=None, out_clock=None, history=None, flow=None):
@@ -146,7 +160,12 @@ def advance_to(S, g, c, prm, ip, clock_end, setup, stage, ids=None, out_clock=No
     out_tg = np.zeros(out_clock.size)
     lnt = np.zeros(history.size)
     c[K.C_OUT] = c[K.C_HIST] = 0
-    status = K.run(*S, g, c, prm, ip, clock_end, out_clock, ids, out_x, out_v, out_u, out_flow, out_tg, history, lnt)
+    while True:
+        status = K.run(*S, g, c, prm, ip, clock_end, out_clock, ids, out_x, out_v, out_u, out_flow, out_tg, history,
+                       lnt)
+        if status != K.FULL:
+            break
+        K.room(S, S[K.S_F].shape[2] + max(4, S[K.S_F].shape[2] // 4))     # a cell filled up: more slots
     _check(status, g, c, setup, stage)
     if flow is not None:                                # the resolved gas flow at the outputs
         flow.update(local_flow=out_u, flow_modes=out_flow)
@@ -185,7 +204,7 @@ def make_tracers(S, g, prm, ip, setup, seed):
     I[ids, CNT] += 1
     g[K.G_ENERGY] = _gas_energy(S, d)
     prm[K.P_DOF] = d * (n - setup.tracers)
-    K.schedule_all(*S, t, prm, ip)
+    schedule(S, t, prm, ip)
     return ids
 
 

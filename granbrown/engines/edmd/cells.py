@@ -1,0 +1,295 @@
+"""The cell grid of the event-driven engine: particles stored by cell in fixed-capacity slots
+(layout.py), and the pair scans over them.
+
+A cell's slots hold copies of what a pair test reads, field by field, so a scan is a loop over
+contiguous floats without a branch per pair: the periodic image is one shift per neighbouring
+cell (cells are at least one contact distance wide, so every partner within reach is in the
+3^d cells around, each at the image its cell's shift gives), and a particle's own slot drops
+out because b = 0. A grid of 1 or 2 cells per side works the same way: a neighbour that is the
+cell itself, or the same neighbour on both sides, is scanned once per image, each with its
+own shift, and the crossings keep the images current over any flight.
+"""
+import math
+
+import numba as nb
+import numpy as np
+
+from ..dsmc.rng import seed_stream, uniform
+from .layout import CELL, DIAM, IMG, SLOT, TRACER, TU, V, X, slot_fields
+
+INF = np.inf
+
+
+def neighbour_tables(m, d, L):
+    """nbr (cells × 3^d): the cells around each cell; shift (cells × 3^d × d): what to add to a
+    position in that neighbour to have its image next to the cell (d = 3 only: the 2D scan works
+    it out itself); layer (2d × 3^(d−1)): for a crossing of code 2·dim + up, the entries of the
+    new cell's nbr row not adjacent before."""
+    offsets = np.array(np.meshgrid(*[[-1, 0, 1]] * d, indexing="ij")).reshape(d, -1).T     # (3^d, d)
+    coords = np.array(np.meshgrid(*[np.arange(m)] * d, indexing="ij")).reshape(d, -1).T    # (cells, d)
+    ids = lambda c: sum(c[..., k] * m**k for k in range(d))                                # noqa: E731
+    around = coords[:, None, :] + offsets[None]
+    nbr = np.zeros((m**d, 3**d), np.int64)
+    nbr[ids(coords)] = ids(around % m)
+    if d == 2:                                  # the 2D scan finds its neighbours and shifts itself
+        return nbr, np.zeros((1, 1, d)), layer_table(offsets, d)
+    shift = np.zeros((m**d, 3**d, d))
+    shift[ids(coords)] = L * ((around >= m).astype(float) - (around < 0).astype(float))
+    return nbr, shift, layer_table(offsets, d)
+
+
+def layer_table(offsets, d):
+    return np.array([np.flatnonzero(offsets[:, k] == (1 if up else -1)) for k in range(d) for up in (0, 1)])
+
+
+def new_cells(cells, d, capacity):
+    """Empty slots (F, count) and a scratch row for the scans. An empty slot holds NaN (no pair
+    test would let it through)."""
+    return np.full((cells, slot_fields(d), capacity), np.nan), np.zeros(cells, np.int64), np.zeros(capacity)
+
+
+def grown(F, capacity):
+    """The same slots with room for `capacity` particles per cell (contents kept), and a new
+    scratch row."""
+    F2 = np.full((F.shape[0], F.shape[1], capacity), np.nan)
+    F2[:, :, :F.shape[2]] = F
+    return F2, np.zeros(capacity)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def cell_id(I, i, m):
+    return I[i, CELL] + m * (I[i, CELL + 1] + m * I[i, CELL + 2])
+
+
+@nb.njit(cache=True, error_model="numpy")
+def wrap(P, I, i, L, w, m, d):
+    """Wrap particle i into the box (counting images) and set its cell from its position."""
+    for k in range(d):
+        while P[i, X + k] >= L:
+            P[i, X + k] -= L
+            I[i, IMG + k] += 1
+        while P[i, X + k] < 0.0:
+            P[i, X + k] += L
+            I[i, IMG + k] -= 1
+        I[i, CELL + k] = min(m - 1, int(P[i, X + k] / w))
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def sync(P, I, F, i, d, m):
+    """Copy particle i's state into its slot."""
+    c, s = cell_id(I, i, m), I[i, SLOT]
+    for k in range(d):
+        F[c, k, s] = P[i, X + k]
+        F[c, d + k, s] = P[i, V + k]
+    F[c, 2 * d, s] = P[i, TU]
+    F[c, 2 * d + 1, s] = 0.5 * P[i, DIAM]
+    F[c, 2 * d + 2, s] = i
+
+
+@nb.njit(cache=True, error_model="numpy")
+def append(P, I, F, count, i, d, m):
+    """Put particle i into the last slot of its cell (the caller checked the room)."""
+    c = cell_id(I, i, m)
+    I[i, SLOT] = count[c]
+    count[c] += 1
+    sync(P, I, F, i, d, m)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def remove(I, F, count, i, m, d):
+    """Take particle i out of its cell: the cell's last particle moves into its slot."""
+    c, s = cell_id(I, i, m), I[i, SLOT]
+    last = count[c] - 1
+    if s != last:
+        for f in range(F.shape[1]):
+            F[c, f, s] = F[c, f, last]
+        I[int(F[c, 2 * d + 2, s]), SLOT] = s
+    for f in range(F.shape[1]):
+        F[c, f, last] = np.nan
+    count[c] = last
+    I[i, SLOT] = -1
+
+
+@nb.njit(cache=True, error_model="numpy")
+def fill(P, I, F, count, L, w, m, d):
+    """Every particle into the cell of its position, in particle order. Returns 0, or the
+    occupancy of the fullest cell if that is more than the slots hold (nothing filled)."""
+    n = P.shape[0]
+    count[:] = 0
+    for i in range(n):
+        wrap(P, I, i, L, w, m, d)
+        count[cell_id(I, i, m)] += 1
+    most = count.max()
+    if most > F.shape[2]:
+        return most
+    count[:] = 0
+    F[:] = np.nan
+    for i in range(n):
+        append(P, I, F, count, i, d, m)
+    return 0
+
+
+# --- pair scans --------------------------------------------------------------------------
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf):
+    """Earliest contact time (from t) with the n particles of cell c, images shifted by
+    (shx, shy), in d = 2; the slot, or −1 if none before `best`. Two passes: the first, over
+    contiguous fields and without a branch (so it vectorises), keeps the discriminant of the
+    pairs that approach; the second solves for the few with a positive one."""
+    for s in range(n):
+        age = t - F[c, 4, s]
+        dx = F[c, 0, s] + F[c, 2, s] * age + shx - xi
+        dy = F[c, 1, s] + F[c, 3, s] * age + shy - yi
+        dvx = F[c, 2, s] - vxi
+        dvy = F[c, 3, s] - vyi
+        b = dx * dvx + dy * dvy
+        sig = F[c, 5, s] + ri
+        gap = dx * dx + dy * dy - sig * sig
+        disc = b * b - (dvx * dvx + dvy * dvy) * gap
+        buf[s] = disc if b < 0.0 else -1.0          # i's own slot: b = 0 exactly
+    hit = -1
+    for s in range(n):
+        if buf[s] > 0.0:
+            age = t - F[c, 4, s]
+            dx = F[c, 0, s] + F[c, 2, s] * age + shx - xi
+            dy = F[c, 1, s] + F[c, 3, s] * age + shy - yi
+            b = dx * (F[c, 2, s] - vxi) + dy * (F[c, 3, s] - vyi)
+            sig = F[c, 5, s] + ri
+            dt = max((dx * dx + dy * dy - sig * sig) / (math.sqrt(buf[s]) - b), 0.0)   # touching: now
+            if dt < best:
+                if tracer and I[int(F[c, 6, s]), TRACER]:
+                    continue                        # tracers pass through each other
+                best, hit = dt, s
+    return best, hit
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _scan_cell(F, I, c, n, sh, xi, vi, ri, t, best, tracer, d):
+    """The same in any d."""
+    hit = -1
+    for s in range(n):
+        age = t - F[c, 2 * d, s]
+        b, r2, v2 = 0.0, 0.0, 0.0
+        for k in range(d):
+            dx = F[c, k, s] + F[c, d + k, s] * age + sh[k] - xi[k]
+            dv = F[c, d + k, s] - vi[k]
+            b += dx * dv
+            r2 += dx * dx
+            v2 += dv * dv
+        if b >= 0.0:
+            continue
+        if tracer and I[int(F[c, 2 * d + 2, s]), TRACER]:
+            continue
+        sig = F[c, 2 * d + 1, s] + ri
+        gap = r2 - sig * sig
+        disc = b * b - v2 * gap
+        if disc <= 0.0:
+            continue
+        dt = max(gap / (math.sqrt(disc) - b), 0.0)
+        if dt < best:
+            best, hit = dt, s
+    return best, hit
+
+
+@nb.njit(cache=True, error_model="numpy")
+def scan(P, I, F, count, nbr, shift, layer, buf, c0, code, i, t, L, d):
+    """(absolute time, partner) of i's earliest collision with the particles of the cells around
+    cell c0: all of them if code < 0, else the layer that a crossing of that code made adjacent.
+    (Whole tables and indices are passed, not rows: a row would be a new array view per call.)"""
+    tracer = I[i, TRACER] == 1
+    age = t - P[i, TU]
+    ri = 0.5 * P[i, DIAM]
+    best, partner = INF, -1
+    cells = nbr.shape[1] if code < 0 else layer.shape[1]
+    if d == 2:
+        xi, yi = P[i, X] + P[i, V] * age, P[i, X + 1] + P[i, V + 1] * age
+        vxi, vyi = P[i, V], P[i, V + 1]
+        m = int(math.sqrt(count.shape[0]) + 0.5)
+        cx, cy = I[i, CELL], I[i, CELL + 1]
+        # the 3 × 3 cells around (all), or the row or column of 3 that a crossing made adjacent
+        x0, x1, y0, y1 = -1, 1, -1, 1
+        if code == 0:
+            x1 = -1
+        elif code == 1:
+            x0 = 1
+        elif code == 2:
+            y1 = -1
+        elif code == 3:
+            y0 = 1
+        for oy in range(y0, y1 + 1):
+            ny, shy = cy + oy, 0.0
+            if ny < 0:
+                ny, shy = m - 1, -L
+            elif ny == m:
+                ny, shy = 0, L
+            for ox in range(x0, x1 + 1):
+                nx, shx = cx + ox, 0.0
+                if nx < 0:
+                    nx, shx = m - 1, -L
+                elif nx == m:
+                    nx, shx = 0, L
+                c = nx + m * ny
+                best, s = _scan_cell2(F, I, c, count[c], shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf)
+                if s >= 0:
+                    partner = int(F[c, 6, s])
+        return t + best, partner
+    xi, vi, sh = np.empty(d), np.empty(d), np.empty(d)
+    for k in range(d):
+        xi[k] = P[i, X + k] + P[i, V + k] * age
+        vi[k] = P[i, V + k]
+    for a in range(cells):
+        e = a if code < 0 else layer[code, a]
+        c = nbr[c0, e]
+        for k in range(d):
+            sh[k] = shift[c0, e, k]
+        best, s = _scan_cell(F, I, c, count[c], sh, xi, vi, ri, t, best, tracer, d)
+        if s >= 0:
+            partner = int(F[c, 2 * d + 2, s])
+    return t + best, partner
+
+
+# --- random insertion ----------------------------------------------------------------------
+
+@nb.njit(cache=True, error_model="numpy")
+def _fits(P, I, nxt, head, nbr, i, L, m, d):
+    """Whether particle i (at its position, cell set) overlaps no particle already placed."""
+    cells = nbr[cell_id(I, i, m)]
+    for a in range(cells.shape[0]):
+        j = head[cells[a]]
+        while j >= 0:
+            r2 = 0.0
+            for k in range(d):
+                dx = P[j, X + k] - P[i, X + k]
+                dx -= L * np.rint(dx / L)
+                r2 += dx * dx
+            if r2 < (0.5 * (P[i, DIAM] + P[j, DIAM])) ** 2:
+                return False
+            j = nxt[j]
+    return True
+
+
+@nb.njit(cache=True, error_model="numpy")
+def random_insert(P, I, nbr, seed, stream, L, w, m, d, tries):
+    """Random sequential insertion of every particle (diameters as set) without overlap;
+    returns the number placed (fewer than N: the box is too full)."""
+    n = P.shape[0]
+    head = np.full(nbr.shape[0], -1, np.int64)
+    nxt = np.full(n, -1, np.int64)
+    rng = np.zeros(4, np.uint64)
+    seed_stream(rng, seed, stream)
+    for i in range(n):
+        placed = False
+        for _ in range(tries):
+            for k in range(d):
+                P[i, X + k] = L * (1.0 - uniform(rng))
+            wrap(P, I, i, L, w, m, d)
+            if _fits(P, I, nxt, head, nbr, i, L, m, d):
+                placed = True
+                break
+        if not placed:
+            return i
+        c = cell_id(I, i, m)
+        nxt[i] = head[c]
+        head[c] = i
+    return n
