@@ -15,7 +15,7 @@ from pathlib import Path
 
 from . import results as rs
 from .cost import apply_target, cost_record, project_scene
-from .engines import engine_class
+from .engines import engine_class, run_store
 from .errors import GranbrownError
 from .parallel import TIMINGS, abort_others, collective, finish, is_root, world
 from .plan import resolve
@@ -41,20 +41,22 @@ def _editable(scene: Scene) -> dict:
     return data
 
 
-def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress=True, report=True):
+def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress=True, report=True, store=True):
     """Run a scene and write its results folder; returns `Results` (None on MPI ranks other than 0).
 
     out: the folder (default runs/SCENE); resume: continue an interrupted run in `out`;
-    report: also write report.md and the figures."""
+    report: also write report.md and the figures; store: the run store (docs/run_store.md) that
+    edmd and md points are kept in and reused from: True for $GRANBROWN_STORE or
+    ~/.cache/granbrown/runs, a folder, or False (simulate everything, keep nothing)."""
     scene = load_scene(scene_or_path, overrides)
-    plan = resolve(scene)
+    plan = world().bcast(resolve(scene, store=run_store.location(store)))    # MPI: rank 0's look-up for all
     if out is not None and not isinstance(out, (str, os.PathLike)):
         raise GranbrownError(f"out must be a folder path (str or pathlib.Path); got {out!r}")
     out = Path(out or Path("runs") / scene.name)
     prepare_output(out, scene, resume)             # every rank: the same verdict, no rank left waiting
     engine = engine_class(scene.engine)(scene, plan, out, progress=progress, resume=resume)
     world().timings.update(dict.fromkeys(TIMINGS, 0.0))
-    projections = project_scene(scene)
+    projections = project_scene(scene, plan=plan)
     try:
         start = time.perf_counter()
         point_results = engine.run()
@@ -147,6 +149,7 @@ def run_kept(scene_or_path, folder, overrides=()):
 
 def run_quietly(scene_or_path, overrides=()):
     """Run a scene with no progress bars and no report in a temporary folder that is removed
-    afterwards: the studies and benchmarks that want numbers, not files."""
+    afterwards, outside the run store (everything simulated, so a benchmark times what it runs):
+    the studies and benchmarks that want numbers, not files."""
     with tempfile.TemporaryDirectory() as tmp:
-        return run_scene(scene_or_path, out=tmp, overrides=overrides, progress=False, report=False)
+        return run_scene(scene_or_path, out=tmp, overrides=overrides, progress=False, report=False, store=False)

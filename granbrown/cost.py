@@ -22,7 +22,7 @@ independent (K ≪ N gas particles).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -44,11 +44,13 @@ class Projection:
     trajectories: int
     stderr: dict = field(default_factory=dict)      # scalar → expected standard error
     relative: dict = field(default_factory=dict)    # scalar → expected relative error
+    reused: str | None = None   # the run-store fingerprint the point is read back from (wall_s 0)
 
     def as_dict(self):
         return {"projected_wall_s": self.wall_s, "work": self.work, "unit": self.unit, "rate": self.rate,
                 "rate_source": self.rate_source, "trajectories": self.trajectories,
-                "expected_stderr": dict(self.stderr), "expected_relative_error": dict(self.relative)}
+                "expected_stderr": dict(self.stderr), "expected_relative_error": dict(self.relative),
+                **({"reused": self.reused} if self.reused else {})}
 
 
 # --- variance per trajectory -------------------------------------------------------------
@@ -161,9 +163,14 @@ def project(scene, p, rates=None) -> Projection | None:
                       relative={k: r for k, (_, r) in errs.items()})
 
 
-def project_scene(scene, rates=None):
-    """One projection per point (None entries for closed-form engines)."""
-    return [project(scene, p, rates) for p in scene.points()]
+def project_scene(scene, rates=None, plan=None):
+    """One projection per point (None entries for closed-form engines); with the plan, a point it
+    reuses from the run store costs nothing (its errors are those of the run it reads)."""
+    out = [project(scene, p, rates) for p in scene.points()]
+    for i, pr in enumerate(out):
+        if pr is not None and plan is not None and plan.points[i].reuse is not None:
+            out[i] = replace(pr, wall_s=0.0, work=0.0, reused=plan.points[i].run_key)
+    return out
 
 
 # --- target error ------------------------------------------------------------------------
@@ -255,6 +262,10 @@ def describe(projections):
         if pr is None:
             continue
         errs = ", ".join(f"{_LABELS[k]} ±{pr.stderr[k]:.2g} ({100 * pr.relative[k]:.2g} %)" for k in pr.stderr)
+        if pr.reused:
+            lines.append(f"  point {i + 1}: no simulation (run {pr.reused} read back from the run store), "
+                         f"{pr.trajectories} trajectories" + (f"; expected {errs}" if errs else ""))
+            continue
         lines.append(f"  point {i + 1}: {duration(pr.wall_s)} projected ({pr.work:.3g} {pr.unit} at "
                      f"{pr.rate:.3g}/s), {pr.trajectories} trajectories" + (f"; expected {errs}" if errs else ""))
     lines.append(f"  total: {duration(sum(pr.wall_s for pr in known))} projected on this machine")

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from .cost import target_reason
-from .engines import engine_class
+from .engines import engine_class, run_store
 from .theory import enskog_chi, epsilon, sonine_a2
 
 #: work an observable needs (engines skip what no observable asks for)
@@ -26,6 +26,11 @@ WORK_ITEMS = ("tracer_temperature", "fourth_moment", "velocity_histogram", "posi
 class PointPlan:
     simulated: dict = field(default_factory=dict)   # effect -> why it is on
     skipped: dict = field(default_factory=dict)     # effect -> why it is off
+    #: the run store (engines/run_store.py): the point's fingerprint (None: not in a store), what it
+    #: needs a kept run to have recorded, and the kept run it reuses instead of simulating (or None)
+    run_key: str | None = None
+    needs: tuple = ()
+    reuse: dict | None = None
 
     def on(self, effect, why):
         """Turn an effect on (or restate why it is on); it leaves the skipped list."""
@@ -48,6 +53,8 @@ class PointPlan:
 @dataclass
 class Plan:
     points: list            # one PointPlan per sweep point, in Scene.points() order
+    store: str | None = None    # the run store's folder (None: runs are neither kept nor reused)
+    engine: str = ""
 
     def as_dict(self):
         """Scene-level summary: simulated if any point simulates it, else skipped."""
@@ -61,8 +68,15 @@ class Plan:
             for effect, why in pp.skipped.items():
                 if effect not in simulated and effect not in skipped:
                     skipped[effect] = why
-        return {"simulated": simulated, "reasons": reasons, "skipped": skipped,
-                "points": [pp.as_dict() for pp in self.points]}
+        out = {"simulated": simulated, "reasons": reasons, "skipped": skipped,
+               "points": [pp.as_dict() for pp in self.points]}
+        if self.store is not None:
+            out["store"] = self.store
+            for pp, d in zip(self.points, out["points"]):
+                if pp.run_key is not None:
+                    d["run_store"] = {"fingerprint": pp.run_key, "reuse": pp.reuse,
+                                      "says": run_store.says(self.store, self.engine, pp)}
+        return out
 
 
 def physics_plan(p, scene) -> PointPlan:
@@ -103,8 +117,9 @@ def physics_plan(p, scene) -> PointPlan:
     return pp
 
 
-def resolve(scene) -> Plan:
-    """Physics plan per point, then the engine's own entries."""
+def resolve(scene, store=None) -> Plan:
+    """Physics plan per point, then the engine's own entries; with `store` (a folder), each point
+    of an engine that keeps its runs looked up there (reused when kept)."""
     cls = engine_class(scene.engine)
     plans = []
     for p in scene.points():
@@ -117,7 +132,10 @@ def resolve(scene) -> Plan:
         if reason:
             pp.on("target_error", reason)
         plans.append(pp)
-    return Plan(points=plans)
+    plan = Plan(points=plans, store=None if store is None else str(store), engine=scene.engine)
+    if store is not None:
+        run_store.look_up(plan, scene)
+    return plan
 
 
 def _independent_trajectories(scene):

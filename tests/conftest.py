@@ -1,5 +1,6 @@
 """Helpers and fixtures every test module shares."""
 import importlib.util
+import os
 from pathlib import Path
 
 import numpy as np
@@ -8,6 +9,10 @@ import pytest
 import granbrown
 
 Z = 4.0       # tolerance in standard errors (every statistical test)
+
+# every run simulates, and none is kept in the user's run store: a test that runs a scene twice
+# compares two simulations (tests/test_run_store.py passes its own store)
+os.environ["GRANBROWN_STORE"] = "off"
 
 
 def within(sim, err, ref, allowance=0.0):

@@ -66,6 +66,13 @@ class Engine:
         self.progress, self.resume = progress, resume
 
     @classmethod
+    def run_key(cls, scene, index, p, point_plan):
+        """(the fingerprint of everything that determines point `index`'s simulated records, what of
+        them the point needs) for the run store (engines/run_store.py), or None: this engine keeps
+        no runs there."""
+        return None
+
+    @classmethod
     def work(cls, scene, p) -> Work | None:
         """The point's work for the cost model; None for closed forms."""
         return None

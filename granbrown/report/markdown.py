@@ -156,6 +156,9 @@ def write_report(folder, compare=()):
              "## Plan", "", "Simulated:", ""]
     lines += [f"- `{k}`: {why}" for k, why in plan.get("reasons", {}).items()]
     lines += ["", "Skipped:", ""] + [f"- `{k}`: {why}" for k, why in plan["skipped"].items()]
+    kept = [(i, pt["run_store"]["says"]) for i, pt in enumerate(plan.get("points", ())) if "run_store" in pt]
+    if kept:                                       # docs/run_store.md
+        lines += ["", f"Run store `{plan.get('store')}`:", ""] + [f"- point {i + 1}: {says}" for i, says in kept]
     notes = result_notes(results)
     if notes:
         lines += ["", "## Warnings", ""] + [f"- **{note}**" for note in notes]

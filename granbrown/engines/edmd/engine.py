@@ -14,9 +14,11 @@ from analysis.dumps import Trajectory, per_atom_samples
 from analysis.ensemble import tracer_series
 from ... import theory
 from ...errors import ParameterError, SceneError
+from ...parallel import is_root
 from ...progress import progress
 from ...theory.hydrodynamics import box_length, number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
+from .. import run_store
 from ..base import Engine, PointResult, Work, replicas_at_once
 from ..checkpoints import check_fingerprint, fingerprint, save_npz
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, combined_rate, hcs_verdict, ignored_run_keys,
@@ -28,9 +30,11 @@ from .replica import EDMDSetup, run_replica
 
 #: a replica's event budget per expected collision of each disk (a run needs about 3-15)
 EVENTS_PER_COLLISION_BUDGET = 100
-#: gas particles per cell that make the fewest seconds per collision (scripts/bench_edmd.py, N = 3025):
-#: larger cells below DILUTE_CELLS_BELOW, where cell crossings outnumber collisions
-DILUTE_CELLS, DENSE_CELLS, DILUTE_CELLS_BELOW = 3.0, 1.0, 0.02
+#: (solid fraction, gas particles per cell) that made the fewest seconds per collision in
+#: `scripts/bench_edmd.py --breakdown` (N = 3025, one core): a dilute gas crosses many cells per
+#: collision, so its best cells are large now that a pair test costs about 1.5 ns and a crossing
+#: or stale event about 500 ns (the breakdown's fit); a dense one collides before it crosses
+FASTEST_CELLS = ((0.001, 24.0), (0.01, 8.0), (0.1, 3.0))
 
 
 def _auto_or_positive(name, value):
@@ -46,7 +50,9 @@ def cells_for(options, solid_fraction):
     """The cell size in gas particles per cell: the scene's, or by density for "auto"."""
     if options["cell_particles"] != "auto":
         return options["cell_particles"]
-    return DILUTE_CELLS if solid_fraction < DILUTE_CELLS_BELOW else DENSE_CELLS
+    phis, cells = zip(*FASTEST_CELLS)
+    k = np.exp(np.interp(math.log(solid_fraction), np.log(phis), np.log(cells)))
+    return float(round(k, 1))
 
 
 #: most solid fraction a random insertion reaches reliably (d = 2; 3D: 0.3)
@@ -108,8 +114,10 @@ class EDMDEngine(Engine):
         plan_finite_gas_momentum(pp, p, o)
         cells = cells_for(o, p.solid_fraction)
         pp.on("cell_grid", f"about {cells:g} gas particles per cell"
-                           + (f" (auto: the faster size {'below' if cells == DILUTE_CELLS else 'from'} phi = "
-                              f"{DILUTE_CELLS_BELOW:g})" if o["cell_particles"] == "auto" else ""))
+                           + (f" (auto: the fastest measured size at phi = {p.solid_fraction:g}, interpolated in "
+                              "log phi between " + ", ".join(f"{k:g} at {f:g}" for f, k in FASTEST_CELLS)
+                              + "; fewer cell crossings per collision against more pair tests per prediction)"
+                              if o["cell_particles"] == "auto" else ""))
         noise = local_flow_noise(p, o)
         if p.dimension != 2 or "tracer_temperature" not in pp:
             pp.off("local_flow", "needs d = 2 and the tracer temperature")
@@ -169,29 +177,55 @@ class EDMDEngine(Engine):
             cell_particles=cells_for(o, p.solid_fraction),
             max_events=int(o["max_events_per_collision"] * max(per_particle, 1.0) * o["gas_particles"]))
 
+    @classmethod
+    def replicas_for(cls, scene, index, p):
+        """(set-up, the replicas' seeds, their fingerprints) at point `index`: what each replica's
+        checkpoint is checked against, and what the run store keys the point by."""
+        setup = cls.setup_for(scene, p)
+        seeds = [stream_seed(scene.run["seed"], index, r) for r in range(scene.options["replicas"])]
+        return setup, seeds, [fingerprint({"setup": setup.as_dict(), "seed": s}) for s in seeds]
+
+    @classmethod
+    def run_key(cls, scene, index, p, pp):
+        """The replicas' fingerprints; a kept point must hold the arrays this one reads."""
+        _, _, settings = cls.replicas_for(scene, index, p)
+        return run_store.point_key(cls.name, settings), _ARRAYS + (_OPTIONAL if "local_flow" in pp else ())
+
     def _folder(self, index):
         return self.out_dir / f"edmd_point_{index:02d}"
 
     def run_point(self, index, p, pp):
-        o, run = self.scene.options, self.scene.run
-        setup = self.setup(p)
+        o = self.scene.options
+        setup, seeds, settings = self.replicas_for(self.scene, index, p)
         folder = self._folder(index)
         folder.mkdir(parents=True, exist_ok=True)
-        seeds = [stream_seed(run["seed"], index, r) for r in range(o["replicas"])]
         paths = [folder / f"replica_{r:04d}.npz" for r in range(o["replicas"])]
-        settings = [fingerprint({"setup": setup.as_dict(), "seed": s}) for s in seeds]
-        bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
-        done = run_replicas(_run_and_save, [(setup, s, str(path), f, self.resume)
-                                            for s, path, f in zip(seeds, paths, settings)],
-                            o["workers"], bar, what="edmd replicas")
-        bar.close()
-        if done is None:
-            return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
+        if pp.reuse is not None:                      # the plan found this point in the run store
+            if not is_root():
+                return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
+            run_store.restore(pp, folder)
+        else:
+            bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
+            done = run_replicas(_run_and_save, [(setup, s, str(path), f, self.resume)
+                                                for s, path, f in zip(seeds, paths, settings)],
+                                o["workers"], bar, what="edmd replicas")
+            bar.close()
+            if done is None:
+                return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
         records = [_load(path, f) for path, f in zip(paths, settings)]
+        kept = None
+        if pp.reuse is None:
+            recorded = [k for k in _ARRAYS + _OPTIONAL if all(k in rec for rec in records)]
+            kept = run_store.keep(self.plan, pp, self.scene, index, {path.name: path for path in paths}, recorded,
+                                  self.out_dir)
         if o["dump"]:
             for r, rec in enumerate(records):
                 write_tracer_dump(folder / f"replica_{r:04d}_tracers.lammpstrj", rec, setup)
-        return self._results(p, pp, setup, records)
+        result = self._results(p, pp, setup, records)
+        stored = run_store.record(self.plan, pp, kept)
+        if stored is not None:
+            result.extra["run_store"] = stored
+        return result
 
     def _results(self, p, pp, setup, records):
         n = tracer_gas_density(p, self.scene.options)

@@ -1,6 +1,7 @@
 """The `md` engine: a LAMMPS 2D granular gas with heavy tracers; dumps → the shared observables."""
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -9,17 +10,23 @@ from analysis import observables as obs
 from analysis.dumps import read_dump, read_thermo
 from ... import theory
 from ...errors import DomainError, MDError, ParameterError, SceneError
+from ...parallel import is_root
 from ...progress import progress
 from ...theory.hydrodynamics import number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
+from .. import run_store
 from ..base import Engine, PointResult, Work, replicas_at_once
+from ..checkpoints import check_fingerprint
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, hcs_verdict, ignored_run_keys,
                            momentum_share, plan_correlated_collisions, plan_finite_gas_momentum, replica_seed,
                            tracer_gas_density, tracer_observables, validate_tracers)
 from ..workers import run_replicas
 from . import fidelity, names
 from .estimators import measured_cooling_rate
-from .stages import MDSetup, run_replica
+from .stages import MDSetup, replica_fingerprint, run_replica
+
+#: what the run store keeps of a finished replica: its record and what the observables are read from
+KEPT_FILES = (names.DONE, names.PRODUCTION_DUMP, names.PRODUCTION_HISTORY)
 
 #: gases this large start on a square lattice (random overlap-free insertion is O(N·tries))
 LATTICE_START = 20_000
@@ -125,13 +132,14 @@ class MDEngine(Engine):
                     trajectories_per_unit=o["tracers"], parallel=replicas_at_once(o["workers"]),
                     rate_key=("md", p.solid_fraction))
 
-    def run_point(self, index, p, pp):
-        o, run = self.scene.options, self.scene.run
+    @classmethod
+    def setup_for(cls, scene, p):
+        """The replicas' set-up at point p: the contact model, the step counts and the dumps."""
+        o, run = scene.options, scene.run
         contact = fidelity.contact_model(p.alpha_g, p.alpha, p.mass_ratio, o["max_overlap"], o["approach_speed"],
                                          o["steps_per_contact"])
-        n = number_density(p.solid_fraction)
-        hcs_steps, production_steps, first_dump = self.step_counts(self.scene, p, contact.dt)
-        setup = MDSetup(
+        hcs_steps, production_steps, first_dump = cls.step_counts(scene, p, contact.dt)
+        return MDSetup(
             gas_particles=o["gas_particles"], solid_fraction=p.solid_fraction, tracers=o["tracers"],
             tracer_mass=1 / p.mass_ratio, tracer_diameter=p.size_ratio, alpha=p.alpha, alpha_g=p.alpha_g,
             rescale=o["rescale"], hcs_steps=hcs_steps,
@@ -141,20 +149,49 @@ class MDEngine(Engine):
             contact=contact,
             start="lattice" if o["gas_particles"] >= LATTICE_START else "random",
             restart_every=o["thermo_every"] * max(1, production_steps // (RESTARTS_PER_RUN * o["thermo_every"])))
-        folders = [self.out_dir / f"md_point_{index:02d}" / f"replica_{r:03d}" for r in range(o["replicas"])]
+
+    @classmethod
+    def run_key(cls, scene, index, p, pp):
+        """The replicas' fingerprints (stages.replica_fingerprint); a kept point holds each replica's
+        record, production dump and history, from which every observable is read."""
+        setup = cls.setup_for(scene, p)
+        seeds = [replica_seed(scene.run["seed"], index, r) for r in range(scene.options["replicas"])]
+        return (run_store.point_key(cls.name, [replica_fingerprint(setup, s) for s in seeds]),
+                [f"replica_{r:03d}/{name}" for r in range(len(seeds)) for name in KEPT_FILES])
+
+    def run_point(self, index, p, pp):
+        o, run = self.scene.options, self.scene.run
+        setup = self.setup_for(self.scene, p)
+        contact, n = setup.contact, number_density(p.solid_fraction)
+        point = self.out_dir / f"md_point_{index:02d}"
+        folders = [point / f"replica_{r:03d}" for r in range(o["replicas"])]
         seeds = [replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
-        bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
-        done = run_replicas(run_replica, [(setup, f, s, self.resume) for f, s in zip(folders, seeds)], o["workers"],
-                            bar, group=o["ranks_per_replica"], what="md replicas")
-        bar.close()
-        if done is None:
-            return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
-        records = [done[r] for r in range(o["replicas"])]
+        if pp.reuse is not None:                      # the plan found this point in the run store
+            if not is_root():
+                return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
+            run_store.restore(pp, point)
+            records = [_kept_record(f / names.DONE, replica_fingerprint(setup, s)) for f, s in zip(folders, seeds)]
+        else:
+            bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
+            done = run_replicas(run_replica, [(setup, f, s, self.resume) for f, s in zip(folders, seeds)],
+                                o["workers"], bar, group=o["ranks_per_replica"], what="md replicas")
+            bar.close()
+            if done is None:
+                return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
+            records = [done[r] for r in range(o["replicas"])]
         # rank 0 (or the only process) reads the dumps LAMMPS wrote
         trajs = [read_dump(f / names.PRODUCTION_DUMP, contact.dt, atom_type=names.TRACER_TYPE) for f in folders]
         thermos = [read_thermo(f / names.PRODUCTION_HISTORY) for f in folders]
         vcm_max = max(check_momentum(th, f) for f, th in zip(folders, thermos))
-        return self._results(p, pp, setup, n, records, trajs, thermos, vcm_max)
+        result = self._results(p, pp, setup, n, records, trajs, thermos, vcm_max)
+        kept = None
+        if pp.reuse is None:
+            files = {f"{f.name}/{name}": f / name for f in folders for name in KEPT_FILES}
+            kept = run_store.keep(self.plan, pp, self.scene, index, files, list(files), self.out_dir)
+        stored = run_store.record(self.plan, pp, kept)
+        if stored is not None:
+            result.extra["run_store"] = stored
+        return result
 
     def _results(self, p, pp, setup, n, records, trajs, thermos, vcm_max):
         dt = setup.contact.dt
@@ -200,6 +237,13 @@ class MDEngine(Engine):
         summary["epsilon_nominal"] = eps_nominal
         return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,
                            counters=counters, extra={"gas_history": gas, "contact_model": setup.contact.as_dict()})
+
+
+def _kept_record(path, settings):
+    """A finished replica's record (done.json), checked against its set-up and seed."""
+    record = json.loads(path.read_text())
+    check_fingerprint(record.get("fingerprint"), settings, path, "md replica")
+    return record
 
 
 def centre_of_mass_speed(thermo):

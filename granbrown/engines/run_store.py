@@ -1,0 +1,147 @@
+"""The run store: the finished points of the engines that simulate trajectories (edmd, md), kept
+under the fingerprint of everything that determines those trajectories, so that a later run
+whose point has the same fingerprint (another scene, or the same one again) reads them back
+instead of simulating them (docs/run_store.md).
+
+A point's fingerprint is that of its replicas' own checkpoint fingerprints (set-up and seed
+each, engines/checkpoints.py), in order: the physics, the protocol, the output times, the seeds
+and the number of replicas. The observables are not in it: a stored point holds every tracer's
+position and velocity at every output time (and the gas's temperature), from which each
+observable is computed, and names what it holds; a point is reused only when that covers what
+the new one needs. The plan (granbrown/plan.py) says which points reuse which run; the engine
+copies the run's files into its own folder, checks each replica's fingerprint there as a
+--resume does, and records the reuse in the point's results (`run_store`).
+
+Layout: STORE/ENGINE/FINGERPRINT/ with the engine's replica files and entry.json (written last:
+a folder without it is an unfinished copy and is ignored). STORE is $GRANBROWN_STORE, else
+$XDG_CACHE_HOME/granbrown/runs (~/.cache/granbrown/runs); GRANBROWN_STORE=off turns it off.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import warnings
+from datetime import datetime, timezone
+from pathlib import Path
+
+from .checkpoints import fingerprint
+
+ENV = "GRANBROWN_STORE"
+ENTRY = "entry.json"
+_OFF = {"", "0", "off", "no", "none", "false"}
+
+
+def location(store=True) -> Path | None:
+    """The store folder: `store` a path; True: $GRANBROWN_STORE (off, none, 0, false or empty: no
+    store), else $XDG_CACHE_HOME/granbrown/runs or ~/.cache/granbrown/runs; False or None: no store."""
+    if store is None or store is False:
+        return None
+    if store is not True:
+        return Path(store).expanduser().absolute()
+    env = os.environ.get(ENV)
+    if env is not None:
+        return None if env.strip().lower() in _OFF else Path(env).expanduser().absolute()
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "granbrown" / "runs"
+
+
+def point_key(engine, replica_fingerprints) -> str:
+    """A point's fingerprint: its engine and its replicas' own fingerprints, in order."""
+    return fingerprint({"engine": engine, "replicas": list(replica_fingerprints)})
+
+
+def find(store, engine, key, needs=()):
+    """The entry kept as `key` (its entry.json, with `path`), or None: none kept, an unfinished
+    copy, a file missing, or not recording all of `needs`."""
+    folder = Path(store) / engine / key
+    try:
+        entry = json.loads((folder / ENTRY).read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(entry, dict) or entry.get("fingerprint") != key:
+        return None
+    if not set(needs) <= set(entry.get("recorded", ())) or not all((folder / rel).is_file()
+                                                                   for rel in entry.get("files", ())):
+        return None
+    return {**entry, "path": str(folder)}
+
+
+def look_up(plan, scene):
+    """Each point plan's run_key and needs (from its engine's run_key) and reuse (the entry kept
+    in plan.store, or None); points of an engine that keeps no runs are left as they are."""
+    from . import engine_class
+    cls = engine_class(scene.engine)
+    for index, (p, pp) in enumerate(zip(scene.points(), plan.points)):
+        found = cls.run_key(scene, index, p, pp)
+        if found is None:
+            continue
+        pp.run_key, pp.needs = found[0], tuple(found[1])
+        pp.reuse = find(plan.store, scene.engine, pp.run_key, pp.needs)
+
+
+def says(store, engine, pp) -> str:
+    """The plan's sentence for a point with a run_key."""
+    entry = pp.reuse
+    if entry is None:
+        return f"no run {pp.run_key} kept: simulated, then kept in {Path(store) / engine / pp.run_key}"
+    return (f"reuses run {pp.run_key}, made by scene {entry['scene']!r} ({entry['source']}, its point "
+            f"{entry['point'] + 1}) on {entry['kept']} in {entry['run_folder']}: read back from {entry['path']}, "
+            "not simulated again")
+
+
+def restore(pp, folder) -> list[Path]:
+    """Copy the files of the run the point plan reuses into `folder` (the engine then checks each
+    replica's fingerprint there)."""
+    entry, folder = pp.reuse, Path(folder)
+    paths = []
+    for rel in entry["files"]:
+        dst = folder / rel
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        tmp = dst.with_name(dst.name + ".copying")
+        shutil.copyfile(Path(entry["path"]) / rel, tmp)
+        os.replace(tmp, dst)
+        paths.append(dst)
+    return paths
+
+
+def keep(plan, pp, scene, index, files, recorded, out_dir):
+    """Keep a simulated point's files ({relative name: path}) as run pp.run_key; its entry names the
+    scene, the point, the run folder and what the files record. Returns the entry's folder, or None
+    (no store, or it cannot be written: a warning, the run's results are written as usual)."""
+    if plan.store is None or pp.run_key is None:
+        return None
+    final = Path(plan.store) / scene.engine / pp.run_key
+    if find(plan.store, scene.engine, pp.run_key, recorded) is not None:
+        return final
+    tmp = final.with_name(f".{pp.run_key}.{os.getpid()}.tmp")
+    try:
+        shutil.rmtree(tmp, ignore_errors=True)
+        for rel, src in files.items():
+            (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, tmp / rel)
+        p = scene.points()[index]
+        entry = {"fingerprint": pp.run_key, "engine": scene.engine, "scene": scene.name, "source": scene.source,
+                 "point": index, "parameters": p.to_dict(), "run_folder": str(Path(out_dir).resolve()),
+                 "kept": datetime.now(timezone.utc).isoformat(timespec="seconds"), "files": list(files),
+                 "recorded": sorted(recorded)}
+        (tmp / ENTRY).write_text(json.dumps(entry, indent=1))
+        if final.exists():                 # an unfinished copy, or another one of the same run
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+    except OSError as err:
+        shutil.rmtree(tmp, ignore_errors=True)
+        warnings.warn(f"the run store {plan.store}: cannot keep run {pp.run_key} ({err.strerror or err}); "
+                      "the results are written as usual, a later run simulates this point again")
+        return None
+    return final
+
+
+def record(plan, pp, kept=None):
+    """The point's `run_store` entry in results.json: its fingerprint, whether it was reused (and
+    from which run) or where it was kept; None for a point outside the store."""
+    if plan.store is None or pp.run_key is None:
+        return None
+    if pp.reuse is not None:
+        keys = ("scene", "source", "point", "run_folder", "kept", "path")
+        return {"fingerprint": pp.run_key, "reused": True, **{k: pp.reuse[k] for k in keys}}
+    return {"fingerprint": pp.run_key, "reused": False, "kept_in": None if kept is None else str(kept)}
