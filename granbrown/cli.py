@@ -7,16 +7,18 @@ import sys
 from pathlib import Path
 
 from analysis.analyze import TracerEnsemble
-from . import calibration, cost, theory
+from . import calibration, cost, theory, warning_lines
 from .api import check_output, load_scene, run_scene
+from .engines import run_store
 from .errors import USER_ERRORS, GranbrownError, ParameterError
 from .parameters import Parameters
 from .parallel import RankFailed, is_root
 from .plan import resolve
 from .report import comparison_rows, result_notes, write_report
 from .report.figures import trajectory_figures
-from .results import json_safe, read_results
+from .results import json_safe, read_results, record_warnings
 from .scene import MAX_INITIAL_RATIO, builtin_names
+from . import studies                  # the registry only: a study's module is imported when it runs
 from .validation import in_range, positive
 
 
@@ -36,15 +38,25 @@ def _describe_plan(plan_dict):
     lines += [f"  {k}: {why}" for k, why in plan_dict["reasons"].items()]
     lines.append("skipped:")
     lines += [f"  {k}: {why}" for k, why in plan_dict["skipped"].items()]
+    kept = [(i, pt["run_store"]["says"]) for i, pt in enumerate(plan_dict["points"]) if "run_store" in pt]
+    if kept:
+        lines.append(f"run store {plan_dict['store']}:")
+        lines += [f"  point {i + 1}: {says}" for i, says in kept]
     return "\n".join(lines)
+
+
+def _store(args):
+    """The run store the command uses: --no-store, --store DIR, or the default (run_store.location)."""
+    return run_store.location(False if args.no_store else args.store or True)
 
 
 def _cmd_show(args):
     s = load_scene(args.scene, args.set)
     print(json.dumps(s.to_dict(), indent=1))
     print(f"{len(s.points())} point(s)")
-    print(_describe_plan(resolve(s).as_dict()))
-    print(cost.describe(cost.project_scene(s)))
+    plan = resolve(s, store=_store(args))
+    print(_describe_plan(plan.as_dict()))
+    print(cost.describe(cost.project_scene(s, plan=plan)))
 
 
 def _cmd_theory(args):
@@ -71,9 +83,10 @@ def _cmd_run(args):
     check_output(out, s, args.resume)          # a bad --out: one line before anything else is printed
     if is_root():
         print(f"scene {s.name!r} ({s.source}), engine {s.engine}, {len(s.points())} point(s) -> {out}")
-        print(_describe_plan(resolve(s).as_dict()))
-        print(cost.describe(cost.project_scene(s)))
-    results = run_scene(s, out, resume=args.resume, progress=not args.quiet)
+        plan = resolve(s, store=_store(args))
+        print(_describe_plan(plan.as_dict()))
+        print(cost.describe(cost.project_scene(s, plan=plan)))
+    results = run_scene(s, out, resume=args.resume, progress=not args.quiet, store=_store(args) or False)
     if results is None:          # an MPI rank other than 0
         return
     print(_summary_table(results.data))
@@ -83,6 +96,7 @@ def _cmd_run(args):
     if projected and not args.resume:
         print(f"wall time {results.wall_time:.3g} s against {projected:.3g} s projected")
     print(f"done in {results.wall_time:.2f} s; wrote " + ", ".join(str(p) for p in results.paths))
+    record_warnings(results.data, out, args.warnings)      # shown as they came; kept in results.json
 
 
 def _summary_table(results):
@@ -120,6 +134,8 @@ def _cmd_analyze(args):
     ens = TracerEnsemble(runs, args.dt, args.tracer_type, args.mass, args.dimension, args.thermo,
                          time_origins_after=args.time_origins, unwrap=args.unwrap, reader=args.reader).run()
     out.mkdir(parents=True, exist_ok=True)
+    if args.warnings:                              # shown as they came; kept in the results
+        ens.results["warnings"] = list(args.warnings)
     (out / "results.json").write_text(json.dumps(json_safe(ens.results), indent=1))
     written = [out / "results.json", *trajectory_figures(ens.results, out)]
     for name, why in ens.results["unavailable"].items():
@@ -142,6 +158,22 @@ def _cmd_calibrate(args):
     print(f"wrote {path}")
 
 
+def _cmd_study(args):
+    study = studies.STUDIES[args.name]
+    parser = _Parser(prog=f"granbrown study {args.name}", description=f"{study.help} (writes OUT/{study.page})")
+    studies.module(args.name).run(studies.parser_for(args.name, parser).parse_args(args.options))
+
+
+def _study_list():
+    return "studies:\n" + "\n".join(f"  {name:14s} {s.help} ({s.page})" for name, s in studies.STUDIES.items())
+
+
+def _store_arguments(parser):
+    parser.add_argument("--store", metavar="DIR", help=f"the run store edmd and md points are kept in and reused "
+                                                       f"from (default: ${run_store.ENV} or ~/.cache/granbrown/runs)")
+    parser.add_argument("--no-store", action="store_true", help="simulate every point and keep none in the run store")
+
+
 def build_parser():
     parser = _Parser(prog="granbrown", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -150,6 +182,7 @@ def build_parser():
     show.add_argument("scene")
     show.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
                       help="override a scene entry, as for run")
+    _store_arguments(show)
     show.set_defaults(func=_cmd_show)
     th = sub.add_parser("theory", help="closed-form predictions at one point")
     th.add_argument("--dimension", type=int, required=True)
@@ -170,6 +203,7 @@ def build_parser():
     run.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
                      help="override a scene entry (TOML value), e.g. --set run.trajectories=2000 "
                           "--set md.replicas=4; repeatable")
+    _store_arguments(run)
     run.set_defaults(func=_cmd_run)
     an = sub.add_parser("analyze", help="MSD and temperature of tracers from any LAMMPS dump(s)")
     an.add_argument("dumps", nargs="+", help="text dumps, plain or .gz/.bz2/.xz, one per replica (or one run's "
@@ -201,13 +235,25 @@ def build_parser():
     rep.add_argument("--compare", nargs="+", default=[], metavar="DIR",
                      help="other results folders: overlay the points both ran (e.g. MD against DSMC)")
     rep.set_defaults(func=_cmd_report)
+    st = sub.add_parser("study", help="run a study and write its page into docs/ (granbrown study --help lists them)",
+                        description="Run a study: its runs are kept in --runs (a second call resumes and reads\n"
+                                    "them back); its page, figures and CSV go into --out. Every study takes --out DIR\n"
+                                    "(default docs) and --runs DIR (default runs/study); `granbrown study NAME --help`\n"
+                                    "gives its own options.",
+                        epilog=_study_list(), formatter_class=argparse.RawDescriptionHelpFormatter,
+                        usage="granbrown study NAME [--out DIR] [--runs DIR] [study options]")
+    st.add_argument("name", metavar="NAME", choices=list(studies.STUDIES),
+                    help="the study: " + ", ".join(studies.STUDIES))
+    st.add_argument("options", nargs=argparse.REMAINDER, help="--out, --runs and the study's own options")
+    st.set_defaults(func=_cmd_study)
     return parser
 
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
-        args.func(args)
+        with warning_lines.shown_as_lines() as args.warnings:    # `granbrown: warning: ...`, one line each
+            args.func(args)
     except RankFailed:           # rank 0 says what failed
         return 2
     except USER_ERRORS as err:

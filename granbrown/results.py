@@ -1,7 +1,8 @@
 """What a run returns and writes, the same for every engine.
 
 On disk: `results.json` (scene, plan, wall time, and per point its parameters, theory,
-series, scalars and counters), one `series_XX.csv` per point. In Python: `Results`, the same
+series, scalars and counters; `warnings`, the warnings the run raised, when it raised any),
+one `series_XX.csv` per point. In Python: `Results`, the same
 content with every series as a numpy array.
 """
 from __future__ import annotations
@@ -41,6 +42,15 @@ def assemble(scene, plan, engine_name, wall_time, point_results):
         "wall_time_s": wall_time,
         "points": [r.as_dict() for r in point_results],
     })
+
+
+def record_warnings(data, out_dir, messages):
+    """Keep the warnings a run raised (one line each) in its record: `warnings` in `data` and in
+    the results.json of `out_dir`. Nothing is rewritten when there were none."""
+    if not messages:
+        return
+    data["warnings"] = [*data.get("warnings", ()), *messages]
+    (Path(out_dir) / "results.json").write_text(json.dumps(json_safe(data), indent=1))
 
 
 def write_rows(rows, path):
@@ -148,7 +158,8 @@ class Point:
 
 class Results:
     """A run's results: `points` (one `Point` per sweep point), `plan`, `scene`, `engine`,
-    `wall_time`, `paths` (the files written), and `data` (the results.json dictionary)."""
+    `wall_time`, `warnings` (the ones the run recorded), `paths` (the files written), and `data`
+    (the results.json dictionary)."""
 
     def __init__(self, data: dict, paths=()):
         self.data = data
@@ -159,6 +170,10 @@ class Results:
                              series={k: _array(v) if isinstance(v, list) else v for k, v in pt["series"].items()},
                              scalars=pt["scalars"], counters=pt["counters"],
                              extra={k: v for k, v in pt.items() if k not in _POINT_KEYS}) for pt in data["points"]]
+
+    @property
+    def warnings(self) -> list:
+        return list(self.data.get("warnings", ()))
 
     @classmethod
     def load(cls, folder) -> "Results":

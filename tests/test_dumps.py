@@ -303,8 +303,9 @@ def test_a_truncated_last_frame_is_dropped_not_fatal(tmp_path, capsys):
     lines = _valid_lines()
     path = tmp_path / "cut.dump"
     path.write_text("\n".join(lines[:-2]) + "\n2 1 0.5")
-    with pytest.warns(UserWarning, match="partly written last frame 2"):
-        assert main(["analyze", str(path), "--dt", "0.1", "--out", str(tmp_path / "out")]) == 0
+    assert main(["analyze", str(path), "--dt", "0.1", "--out", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err          # the command line shows the warning as one line
+    assert err.startswith("granbrown: warning: ") and "partly written last frame 2" in err and err.count("\n") == 1
 
 
 def test_nearest_image_unwrapping_warns_on_long_steps(tmp_path):

@@ -1,7 +1,9 @@
 """Independent units of work (replicas) run one after another or in worker processes."""
 import multiprocessing
 import os
+import pickle
 import sys
+import warnings
 from contextlib import contextmanager
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -36,6 +38,30 @@ def _check_not_bootstrapping():
                              "calls under `if __name__ == \"__main__\":` (worker processes import the script again)")
 
 
+def _unit_with_warnings(function, *args):
+    """function(*args) in a worker process, with the warnings it raised (message, category): a
+    worker's stderr bypasses the parent's display of warnings and the run's record."""
+    with warnings.catch_warnings(record=True) as caught:
+        result = function(*args)
+    return result, [(str(w.message), _sendable(w.category)) for w in caught]
+
+
+def _sendable(category):
+    try:
+        pickle.dumps(category)
+        return category
+    except Exception:                 # a category defined where the parent cannot import it
+        return UserWarning
+
+
+def _result_of(future):
+    """A worker's result, its warnings raised again here (shown and recorded as this process's)."""
+    result, caught = future.result()
+    for message, category in caught:
+        warnings.warn(message, category)
+    return result
+
+
 def run_units(function, arguments, workers, bar):
     """[function(*a) for a in arguments], in `workers` processes at once (0: one per core; 1, or
     under mpiexec: in this process). Each unit depends only on its arguments, so the results
@@ -53,11 +79,11 @@ def run_units(function, arguments, workers, bar):
     ctx = multiprocessing.get_context("spawn")      # no fork after MPI or numba threads started here
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         with _workers_skip_the_script():            # the workers start at the submits
-            futures = [pool.submit(function, *args) for args in arguments]
+            futures = [pool.submit(_unit_with_warnings, function, *args) for args in arguments]
         for future in as_completed(futures):
             future.result()
             bar.update(1)
-        return [f.result() for f in futures]
+        return [_result_of(f) for f in futures]
 
 
 def run_replicas(function, arguments, workers, bar, group=1, what="replicas"):
