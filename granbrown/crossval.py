@@ -5,7 +5,7 @@ A verdict is "agrees" within Z standard errors; "beyond the reference" when the 
 is a stated physical effect the reference leaves out, within Z standard errors of its stated,
 finite size (every comparison here gives one, so a disagreement beyond the known effect fails);
 otherwise "DISAGREES", a bug until explained.
-`python scripts/study.py crossval --out docs/` writes docs/crossval.md from the full set;
+`granbrown study crossval --out docs/` writes docs/crossval.md from the full set;
 `pytest -m crossval` runs the fast set.
 """
 from __future__ import annotations
@@ -174,7 +174,7 @@ def edmd_dense_against_theory(solid_fraction=0.1, replicas=60, tracers=10):
 def md_against_edmd(replicas=8, md=None, ed=None):
     """LAMMPS soft disks against exact hard disks on the md tracer scene (φ = 0.05); md and ed:
     finished runs of one point (Results) to compare instead, e.g. the accuracy-cost page's
-    resolved production and its edmd reference (scripts/study.py crossval reads them back)."""
+    resolved production and its edmd reference (`granbrown study crossval` reads them back)."""
     if md is None or ed is None:
         system = dict(dimension=2, mass_ratio=0.2, alpha=0.8, alpha_g=0.95, solid_fraction=0.05)
         common = {"gas_particles": 300, "tracers": 2, "replicas": replicas, "hcs_collisions": 10}
@@ -263,5 +263,5 @@ COMPARISONS = {
     "fig7-md-edmd": (partial(md_scene_against_edmd, "fig7-md"), False),
     "fig8-md-edmd": (partial(md_scene_against_edmd, "fig8-md"), False),
 }
-#: comparisons whose runs scripts/study.py crossval keeps in --runs (a second call reads them back)
+#: comparisons whose runs `granbrown study crossval` keeps in --runs (a second call reads them back)
 KEPT = ("fig7-md-edmd", "fig8-md-edmd")

@@ -1,10 +1,7 @@
 """The accuracy-cost study's guide: which setting it picks for a target error, and at what cost."""
 import math
-import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-from studies.accuracy_cost import guide  # noqa: E402
+from granbrown.studies.accuracy_cost import guide
 
 
 def _row(engine, setting, wall, error, stderr, ref_stderr=0.0, d_error=math.nan, d_stderr=math.nan):

@@ -1,5 +1,7 @@
 """Accuracy against wall time for every engine and knob (issue 11 §2): docs/accuracy_cost.md.
 
+    granbrown study accuracy-cost --out docs/ [--quick] [--engines md]
+
 Every point is a run measured here, kept in RUNS/accuracy_cost/<tag>/ (a finished run is
 read back, an unfinished one is rerun from scratch so that its wall time is whole).
 
@@ -25,19 +27,18 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: E402
-import numpy as np  # noqa: E402
+from ..api import kept_results, load_scene, run_scene
+from ..cost import apply_target, duration, project_scene
+from ..engines.base import replicas_at_once
+from ..engines.gas_tracers import without_momentum_share
+from ..results import Results, write_rows
+from .common import command as study_command, plt
+from .many_tracers import PRODUCTION, kept_production
 
-import granbrown  # noqa: E402
-from granbrown.api import kept_results  # noqa: E402
-from granbrown.cost import apply_target, duration, project_scene  # noqa: E402
-from granbrown.engines.base import replicas_at_once  # noqa: E402
-from granbrown.engines.gas_tracers import without_momentum_share  # noqa: E402
-from granbrown.results import Results, write_rows  # noqa: E402
+NAME = "accuracy-cost"
 
 QUANTITIES = ["temperature_ratio", "msd", "diffusion"]
 PAPER_SYSTEM = dict(dimension=2, mass_ratio=0.02, alpha=0.9, alpha_g=0.99)
@@ -54,7 +55,7 @@ MD_REPLICAS = 48
 MD_RESOLVED_GAS = dict(gas_particles=300, tracers=10, hcs_collisions=10)
 MD_RESOLVED = ((0.05, 65), (0.02, 260), (0.005, 65))
 MD_RESOLVED_FAMILY = "md resolved, K = 10 (peak overlap σ)"
-#: the resolved production run and its edmd reference (scripts/study.py crossval reads them back)
+#: the resolved production run and its edmd reference (`granbrown study crossval` reads them back)
 MD_RESOLVED_TAG = "md_resolved_{overlap:g}"
 MD_RESOLVED_REFERENCE_TAG = f"edmd_ref_phi{MD_SYSTEM['solid_fraction']:g}_k{MD_RESOLVED_GAS['tracers']}"
 EDMD_REFERENCE_REPLICAS = 2000
@@ -63,6 +64,12 @@ REFERENCE_TRAJECTORIES = 2_000_000
 TARGETS = {"T": (3e-2, 1e-2, 3e-3, 1e-3), "D": (3e-2, 1e-2, 3e-3)}
 EDMD_ANCHOR = "edmd, N = 3025, K = 150 (replicas)"
 MPIEXEC = Path(sys.executable).parent / "mpiexec"
+
+
+def add_arguments(parser):
+    parser.add_argument("--quick", action="store_true", help="a small sweep (minutes) that checks the page's machinery")
+    parser.add_argument("--engines", choices=("all", "md"), default="all",
+                        help="md: rerun the md rows alone and read the others back from OUT/accuracy_cost.csv")
 
 
 @dataclass
@@ -179,13 +186,13 @@ def run_case(case: Case, runs: Path) -> Results:
     print(f"  running {case.tag} ...", flush=True)
     if case.mpi_ranks:
         code = ("import json, sys; from granbrown.api import run_scene; "
-                "run_scene(json.loads(sys.argv[1]), out=sys.argv[2], progress=False, report=False)")
+                "run_scene(json.loads(sys.argv[1]), out=sys.argv[2], progress=False, report=False, store=False)")
         cmd = [str(MPIEXEC), "-n", str(case.mpi_ranks), sys.executable, "-c", code, json.dumps(case.scene), str(folder)]
         proc = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "NUMBA_NUM_THREADS": "1"})
         if proc.returncode:
             raise RuntimeError(f"{case.tag} failed under mpiexec:\n{proc.stderr[-2000:]}")
         return Results.load(folder)
-    return granbrown.run_scene(case.scene, out=folder, progress=False, report=False)
+    return run_scene(case.scene, out=folder, progress=False, report=False, store=False)   # timed: simulated
 
 
 def read_rows(path):
@@ -389,9 +396,8 @@ def summary(rows, engine):
 def md_paper_projection(q, target):
     """The cost model's wall time for fig7-md-paper (α = 0.9) at the target error."""
     name = {"T": "temperature_ratio_plateau", "D": "reduced_diffusion"}[q]
-    scene = granbrown.load_scene("fig7-md-paper", ["system.alpha=0.9", f"run.target_error={target}",
-                                                   f"run.target_quantity={name}",
-                                                   'observe.quantities=["temperature_ratio", "msd", "diffusion"]'])
+    scene = load_scene("fig7-md-paper", ["system.alpha=0.9", f"run.target_error={target}", f"run.target_quantity={name}",
+                                         'observe.quantities=["temperature_ratio", "msd", "diffusion"]'])
     scene = apply_target(scene)
     return project_scene(scene)[0].wall_s
 
@@ -492,9 +498,10 @@ def run(args):
         print(f"{r['family']:44s} {r['setting']:>8s} {r['wall_s']:8.1f} s  T {100 * r['T_rel_error']:+.3f} ± "
               f"{100 * r['T_rel_stderr']:.3f} %  D* {100 * r['D_rel_error']:+.2f} ± {100 * r['D_rel_stderr']:.2f} %",
               flush=True)
-    many = Path(args.runs) / "many_tracers" / "results.json"
-    if many.is_file() and args.engines == "all":                              # the 10^5-trajectory production, if it was run here
-        production = Results.load(many.parent)
+    production = kept_production(args.runs) if args.engines == "all" else None
+    if production is None and args.engines == "all" and (Path(args.runs) / PRODUCTION / "results.json").is_file():
+        print(f"  not read back: {Path(args.runs) / PRODUCTION} holds a many-tracers run of other settings", flush=True)
+    if production is not None:                      # the 10^5-trajectory production, if it was run here
         case = Case("edmd", EDMD_ANCHOR, f"R={production.points[0].counters['replicas']}", {"name": "many_tracers"},
                     "bl")
         rows.append(row(case, production, refs))
@@ -524,7 +531,7 @@ def run(args):
                   "md and edmd, is divided out of both. `python scripts/fidelity_bias_md.py` measures the bias through "
                   "the gas's cooling and collision rates, and `python scripts/soft_contact_bias.py` against exact hard "
                   "disks."}
-    command = "python scripts/study.py accuracy-cost --out docs/" + (" --quick" if args.quick else "")
+    command = study_command(NAME, *(["--quick"] if args.quick else []))
     if args.engines != "all":
         meta["md"] += (f" The md rows were regenerated alone (`{command} --engines md`); the dsmc and edmd rows are "
                        "read back from the CSV of the full run.")
