@@ -118,12 +118,12 @@ def test_a_calibration_in_the_cache_replaces_the_shipped_rates(tmp_path, monkeyp
 def test_edmd_rates_interpolate_between_calibrated_densities():
     rates = calibration.shipped()
     grid = {(r["phi"], r["cell_particles"]): r["collisions_per_s"] for r in rates["edmd"]["grid"]}
-    low, high = grid[(0.001, 1.0)], grid[(0.01, 1.0)]
-    mid = calibration.rate(("edmd", 2, math.sqrt(0.001 * 0.01), 3025, 1.0), rates)[0]
+    low, high = grid[(0.001, 8.0)], grid[(0.01, 8.0)]
+    mid = calibration.rate(("edmd", 2, math.sqrt(0.001 * 0.01), 3025, 8.0), rates)[0]
     assert mid == pytest.approx(math.sqrt(low * high))
-    assert calibration.rate(("edmd", 2, 0.001, 3025, 2.5), rates)[0] == pytest.approx(grid[(0.001, 3.0)])
-    bigger = calibration.rate(("edmd", 2, 0.001, 30250, 3.0), rates)[0]
-    assert bigger == pytest.approx(grid[(0.001, 3.0)] * 10 ** -rates["edmd"]["size_exponent"])
+    assert calibration.rate(("edmd", 2, 0.001, 3025, 10.0), rates)[0] == pytest.approx(grid[(0.001, 8.0)])
+    bigger = calibration.rate(("edmd", 2, 0.001, 30250, 24.0), rates)[0]
+    assert bigger == pytest.approx(grid[(0.001, 24.0)] * 10 ** -rates["edmd"]["size_exponent"])
 
 
 @pytest.mark.parametrize("change, message", [
