@@ -192,6 +192,16 @@ def _scan_cell(F, I, c, n, sh, xi, vi, ri, t, best, tracer, d):
     return best, hit
 
 
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _periodic(c, m, L):
+    """Cell index c − 1 … m along one side, wrapped into the grid, and the shift of its image."""
+    if c < 0:
+        return m - 1, -L
+    if c == m:
+        return 0, L
+    return c, 0.0
+
+
 @nb.njit(cache=True, error_model="numpy")
 def scan(P, I, F, count, nbr, shift, layer, buf, c0, code, i, t, L, d):
     """(absolute time, partner) of i's earliest collision with the particles of the cells around
@@ -218,17 +228,9 @@ def scan(P, I, F, count, nbr, shift, layer, buf, c0, code, i, t, L, d):
         elif code == 3:
             y0 = 1
         for oy in range(y0, y1 + 1):
-            ny, shy = cy + oy, 0.0
-            if ny < 0:
-                ny, shy = m - 1, -L
-            elif ny == m:
-                ny, shy = 0, L
+            ny, shy = _periodic(cy + oy, m, L)
             for ox in range(x0, x1 + 1):
-                nx, shx = cx + ox, 0.0
-                if nx < 0:
-                    nx, shx = m - 1, -L
-                elif nx == m:
-                    nx, shx = 0, L
+                nx, shx = _periodic(cx + ox, m, L)
                 c = nx + m * ny
                 best, s = _scan_cell2(F, I, c, count[c], shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf)
                 if s >= 0:
