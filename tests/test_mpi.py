@@ -173,23 +173,28 @@ def _pid_of_rank(rank, out):
 @pytest.mark.parametrize("engine", _engines())
 def test_a_killed_rank_leaves_a_run_that_resumes_without_loss_or_repeat(serial_runs, tmp_path, engine):
     scene, reference = serial_runs(engine)
-    out = tmp_path / "mpi"
-    proc = subprocess.Popen(_command(2, scene, out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 300
-    while not _ready_to_kill(out, engine) and proc.poll() is None and time.time() < deadline:
-        time.sleep(0.02)
-    pid = _pid_of_rank(1, out)
-    assert proc.poll() is None and pid is not None, "the run ended before a rank could be killed"
-    os.kill(pid, signal.SIGKILL)
-    assert proc.wait(timeout=120) != 0                  # the launcher ends the run: no hang
-    finished = len(list(out.glob(UNIT_FILES[engine])))
-    assert finished >= 1
-    again = _run(2, scene, out, "--resume")
-    assert again.returncode == 0, again.stderr[-2000:]
-    if engine == "md":
-        _assert_md_frames_kept(out, serial_runs.folders["md"], reference)
-    else:
-        assert _numbers(out) == reference               # the full count, nothing run twice
+    # md: the kill must land while a replica is between a restart file and its end; if that
+    # replica finished first (a race with the kill), the case is tried again in a new folder
+    for attempt in range(3):
+        out = tmp_path / f"mpi{attempt}"
+        proc = subprocess.Popen(_command(2, scene, out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        deadline = time.time() + 300
+        while not _ready_to_kill(out, engine) and proc.poll() is None and time.time() < deadline:
+            time.sleep(0.02)
+        pid = _pid_of_rank(1, out)
+        assert proc.poll() is None and pid is not None, "the run ended before a rank could be killed"
+        os.kill(pid, signal.SIGKILL)
+        assert proc.wait(timeout=120) != 0              # the launcher ends the run: no hang
+        finished = len(list(out.glob(UNIT_FILES[engine])))
+        assert finished >= 1
+        again = _run(2, scene, out, "--resume")
+        assert again.returncode == 0, again.stderr[-2000:]
+        if engine != "md":
+            assert _numbers(out) == reference           # the full count, nothing run twice
+            return
+        if _assert_md_frames_kept(out, serial_runs.folders["md"], reference):
+            return
+    pytest.fail("no replica continued from a restart in 3 tries: the test missed its case")
 
 
 def _ready_to_kill(out, engine):
@@ -206,7 +211,7 @@ def _assert_md_frames_kept(out, serial, reference):
     up to that step are kept as written; after it the trajectory is a new continuation (LAMMPS
     rebuilds its neighbour lists on read_restart: round-off, then chaos), not the serial one. So:
     the same counts and steps, every frame once, and every frame that was written before the
-    kill byte-identical to the serial run's."""
+    kill byte-identical to the serial run's. Returns how many replicas continued from a restart."""
     mine = _numbers(out)
     assert [p["counters"] for p in mine] == [p["counters"] for p in reference]
     assert [p["series"]["time"] for p in mine] == [p["series"]["time"] for p in reference]   # t* rides on the measured ε
@@ -220,7 +225,7 @@ def _assert_md_frames_kept(out, serial, reference):
         kept = record["resumed_from_step"] if record["resumed"] else a[-1][0]
         assert [f for f in b if f[0] <= kept] == [f for f in a if f[0] <= kept], folder.name
         resumed += record["resumed"]
-    assert resumed >= 1, "no replica continued from a restart: the test missed its case"
+    return resumed
 
 
 @pytest.mark.parametrize("engine", _engines())
