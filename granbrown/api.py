@@ -4,6 +4,15 @@
     res = granbrown.run_scene("fig1", out="runs/fig1", overrides=["run.trajectories=20000"])
     pt = res.points[0]
     pt.series["t_star"], pt.series["temperature_ratio"], pt.scalar("temperature_ratio_plateau")
+
+A scene takes one way to its results, each step once:
+
+    load_scene     the scene, loaded and resolved: run.target_error applied (target.py)
+    prepare        its plan (plan.py, the run store looked up) and projection (projection.py)
+    run_prepared   the engine's run, then the results folder (results.py, report/)
+
+`run_scene` is the three in a row; the command line prints what `prepare` returned, then runs
+that same preparation.
 """
 from __future__ import annotations
 
@@ -11,34 +20,51 @@ import json
 import os
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from . import results as rs
-from .cost import apply_target, cost_record, project_scene
 from .engines import engine_class, run_store
 from .errors import GranbrownError
 from .parallel import TIMINGS, abort_others, collective, finish, is_root, world
-from .plan import resolve
+from .plan import Plan, resolve
+from .projection import cost_record, project_scene
 from .report import write_report
 from .scene import Scene, apply_overrides, from_dict, load
+from .target import apply_target
 
 
 def load_scene(scene_or_path, overrides=()) -> Scene:
-    """A Scene from a built-in name, a TOML path, a dict, or a Scene (overrides: `TABLE.KEY=VALUE`);
-    with run.target_error, its trajectories or replicas are chosen by the cost model."""
+    """A resolved Scene from a built-in name, a TOML path, a dict, or a Scene (overrides:
+    `TABLE.KEY=VALUE`); with run.target_error, its trajectories or replicas are chosen by the
+    error model, once (a Scene already resolved is returned as it is)."""
     if isinstance(scene_or_path, Scene):
-        if overrides:
-            return apply_target(from_dict(apply_overrides(_editable(scene_or_path), overrides), scene_or_path.source))
-        return scene_or_path
+        return apply_target(scene_or_path.with_overrides(overrides) if overrides else scene_or_path)
     if isinstance(scene_or_path, dict):
         return apply_target(from_dict(apply_overrides(dict(scene_or_path), overrides), "dict"))
     return apply_target(load(None if scene_or_path is None else str(scene_or_path), overrides))
 
 
 def _editable(scene: Scene) -> dict:
-    data = scene.to_dict()
-    data.pop("source", None)
-    return data
+    """Scene.editable (kept for the callers that name it here)."""
+    return scene.editable()
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """A scene ready to run: resolved (run.target_error applied), its plan (every MPI rank holds
+    rank 0's) and its projection (one per point, None for closed forms)."""
+    scene: Scene
+    plan: Plan
+    projections: list
+
+
+def prepare(scene_or_path=None, overrides=(), store=True) -> Prepared:
+    """load_scene, then the plan (with the run store `store`: see run_scene) and the projection,
+    each made once. Every MPI rank calls it (rank 0's store look-up is broadcast)."""
+    scene = load_scene(scene_or_path, overrides)
+    plan = world().bcast(resolve(scene, store=run_store.location(store)))    # MPI: rank 0's look-up for all
+    return Prepared(scene, plan, project_scene(scene, plan=plan))
 
 
 def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress=True, report=True, store=True):
@@ -48,15 +74,20 @@ def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress
     report: also write report.md and the figures; store: the run store (docs/run_store.md) that
     edmd and md points are kept in and reused from: True for $GRANBROWN_STORE or
     ~/.cache/granbrown/runs, a folder, or False (simulate everything, keep nothing)."""
-    scene = load_scene(scene_or_path, overrides)
-    plan = world().bcast(resolve(scene, store=run_store.location(store)))    # MPI: rank 0's look-up for all
+    return run_prepared(prepare(scene_or_path, overrides, store), out, resume=resume, progress=progress,
+                        report=report)
+
+
+def run_prepared(prepared: Prepared, out=None, resume=False, progress=True, report=True):
+    """Run a prepared scene (prepare) and write its results folder: run_scene's last step, with the
+    plan and the projection it was given (none made again)."""
+    scene, plan = prepared.scene, prepared.plan
     if out is not None and not isinstance(out, (str, os.PathLike)):
         raise GranbrownError(f"out must be a folder path (str or pathlib.Path); got {out!r}")
     out = Path(out or Path("runs") / scene.name)
     prepare_output(out, scene, resume)             # every rank: the same verdict, no rank left waiting
     engine = engine_class(scene.engine)(scene, plan, out, progress=progress, resume=resume)
     world().timings.update(dict.fromkeys(TIMINGS, 0.0))
-    projections = project_scene(scene, plan=plan)
     try:
         start = time.perf_counter()
         point_results = engine.run()
@@ -67,7 +98,7 @@ def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress
         data = rs.assemble(scene, plan, scene.engine, wall, point_results)
         w = world()
         data["mpi"] = {"ranks": w.size, **w.timings}       # rank 0's imbalance, communication, merge times
-        data["cost"] = rs.json_safe(cost_record(projections, wall, resumed=resume))
+        data["cost"] = rs.json_safe(cost_record(prepared.projections, wall, resumed=resume))
         paths = rs.write(data, out)
         if report:
             path, figures = write_report(out)
@@ -135,7 +166,7 @@ def kept_results(scene_or_path, folder, overrides=()):
     if not path.is_file():
         return None
     res = rs.Results.load(folder)
-    wanted = _editable(load_scene(scene_or_path, overrides))
+    wanted = load_scene(scene_or_path, overrides).editable()
     held = {k: v for k, v in res.data["scene"].items() if k != "source"}
     same = json.dumps(rs.json_safe(wanted), sort_keys=True) == json.dumps(rs.json_safe(held), sort_keys=True)
     return res if same else None

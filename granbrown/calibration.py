@@ -1,6 +1,10 @@
-"""The machine's cost constants: `granbrown calibrate` times short runs of each engine and
-stores the rates in a user cache; the cost model (granbrown/cost.py) reads them, or the
-defaults shipped in calibration_defaults.json (measured on a 2-core 2.0 GHz Xeon VM).
+"""The machine's cost constants: the rates the projection (granbrown/projection.py) reads, from
+the user's cache that `granbrown calibrate` writes (granbrown/calibrate.py measures them), or
+the defaults shipped in calibration_defaults.json (measured on a 2-core 2.0 GHz Xeon VM).
+
+One job: read and write the rates. It may import `errors` and the standard library (and
+numpy); nothing that runs a scene (`api`, the engines), so the projection can read the rates
+without the machinery that measures them.
 
 Rates: dsmc tracer collisions (exact) and steps (fixed-step) per second of one process with
 all its numba threads; edmd gas collisions per second of one core, on a table of solid
@@ -11,9 +15,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import platform
-import time
-from datetime import datetime, timezone
 from importlib import resources
 from pathlib import Path
 
@@ -22,12 +23,6 @@ import numpy as np
 from .errors import GranbrownError
 
 ENV_FILE = "GRANBROWN_CALIBRATION"
-#: edmd calibration grid (d = 2): solid fractions and cell sizes at N = 3025, plus one larger N
-EDMD_PHI = (0.001, 0.01, 0.1)
-EDMD_CELLS = (2.0, 8.0, 24.0)
-EDMD_N, EDMD_LARGE_N = 3025, 30250
-#: md calibration: solid fractions of a 3025-disk LAMMPS gas
-MD_PHI = (0.001, 0.05)
 
 
 def cache_path() -> Path:
@@ -95,73 +90,8 @@ def rate(key, rates=None):
     raise GranbrownError(f"no cost rate for engine {engine!r}")
 
 
-# --- measuring ---------------------------------------------------------------------------
-
-def _dsmc(quick):
-    from .api import run_quietly
-    n = 4000 if quick else 40000
-    run_quietly("default", ["run.trajectories=256"])                   # compiled once, not timed
-    res = run_quietly("default", [f"run.trajectories={n}"])
-    exact = res.points[0].counters
-    kernel = sum(pt.counters["kernel_wall_s"] for pt in res.points)
-    steps = run_quietly("default", [f"run.trajectories={max(200, n // 20)}", "dsmc.method='fixed-step'",
-                                    "dsmc.t0=0.02", "dsmc.step_clock='log'"]).points[0].counters
-    return {"collisions_per_s": exact["collisions"] / exact["kernel_wall_s"],
-            "steps_per_s": steps["steps"] / steps["kernel_wall_s"], "threads": exact["threads"],
-            "overhead_s": max(0.0, (res.wall_time - kernel) / len(res.points))}
-
-
-def _edmd(quick, say):
-    from .engines.edmd.throughput import throughput
-    collisions = 30_000 if quick else 300_000
-    grid = []
-    for cells in EDMD_CELLS:
-        for phi in EDMD_PHI:
-            r = throughput(EDMD_N, phi, collisions, cells)
-            grid.append({"dimension": 2, "phi": phi, "N": EDMD_N, "cell_particles": cells,
-                         "collisions_per_s": r["collisions_per_s"]})
-            say(f"  edmd N = {EDMD_N}, phi = {phi:g}, {cells:g} per cell: {r['collisions_per_s']:.3g} collisions/s")
-    small = next(r["collisions_per_s"] for r in grid if r["phi"] == 0.01 and r["cell_particles"] == 8.0)
-    large = throughput(EDMD_LARGE_N, 0.01, 3 * collisions, 8.0)["collisions_per_s"]
-    beta = math.log(small / large) / math.log(EDMD_LARGE_N / EDMD_N)
-    say(f"  edmd N = {EDMD_LARGE_N}, phi = 0.01: {large:.3g} collisions/s (cost per collision ~ N^{beta:.2f})")
-    return {"grid": grid, "reference_N": EDMD_N, "size_exponent": beta}
-
-
-def _md(quick):
-    import importlib.util
-    from .api import run_quietly
-    if importlib.util.find_spec("lammps") is None:
-        return None
-    grid, overheads = [], []
-    for phi in MD_PHI:
-        res = run_quietly("fig7-md", ["md.gas_particles=3025", "md.replicas=1", "md.workers=1", "system.alpha=0.9",
-                                      f"system.solid_fraction={phi}", f"run.t_star_max={0.005 if quick else 0.02}",
-                                      "md.hcs_collisions=0.2", "run.samples=4"])
-        c = res.points[0].counters
-        grid.append({"phi": phi, "N": 3025, "atom_steps_per_s": c["atom_steps_per_s"]})
-        overheads.append(max(0.0, res.wall_time - c["wall_s"]))
-    return {"grid": grid, "overhead_s": float(np.median(overheads))}
-
-
-def measure(engines=("dsmc", "edmd", "md"), quick=False, say=print) -> dict:
-    """Time each engine's short runs; returns the rates (without writing them)."""
-    out = {"machine": {"processor": platform.processor() or platform.machine(), "cores": os.cpu_count(),
-                       "python": platform.python_version()},
-           "measured": datetime.now(timezone.utc).isoformat(timespec="seconds"), "quick": quick}
-    for engine in engines:
-        start = time.perf_counter()
-        value = {"dsmc": lambda: _dsmc(quick), "edmd": lambda: _edmd(quick, say), "md": lambda: _md(quick)}[engine]()
-        if value is None:
-            say(f"{engine}: skipped (not available here); the shipped rate stays")
-            continue
-        out[engine] = value
-        say(f"{engine}: {json.dumps(value)} "
-            f"({time.perf_counter() - start:.1f} s)")
-    return out
-
-
 def save(rates, path=None) -> Path:
+    """Write measured rates (calibrate.measure) into the cache; engines not in them keep theirs."""
     path = Path(path or cache_path())
     path.parent.mkdir(parents=True, exist_ok=True)
     old = json.loads(path.read_text()) if path.is_file() else {}

@@ -7,13 +7,13 @@ import sys
 from pathlib import Path
 
 from analysis.analyze import TracerEnsemble
-from . import calibration, cost, theory, warning_lines
-from .api import check_output, load_scene, run_scene
+from . import calibrate, calibration, theory, warning_lines
+from .api import check_output, load_scene, prepare, run_prepared
 from .engines import run_store
 from .errors import USER_ERRORS, GranbrownError, ParameterError
 from .parameters import Parameters
 from .parallel import RankFailed, is_root
-from .plan import resolve
+from .projection import describe
 from .report import comparison_rows, result_notes, write_report
 from .report.figures import trajectory_figures
 from .results import json_safe, read_results, record_warnings
@@ -54,9 +54,9 @@ def _cmd_show(args):
     s = load_scene(args.scene, args.set)
     print(json.dumps(s.to_dict(), indent=1))
     print(f"{len(s.points())} point(s)")
-    plan = resolve(s, store=_store(args))
-    print(_describe_plan(plan.as_dict()))
-    print(cost.describe(cost.project_scene(s, plan=plan)))
+    prepared = prepare(s, store=_store(args) or False)
+    print(_describe_plan(prepared.plan.as_dict()))
+    print(describe(prepared.projections))
 
 
 def _cmd_theory(args):
@@ -83,10 +83,11 @@ def _cmd_run(args):
     check_output(out, s, args.resume)          # a bad --out: one line before anything else is printed
     if is_root():
         print(f"scene {s.name!r} ({s.source}), engine {s.engine}, {len(s.points())} point(s) -> {out}")
-        plan = resolve(s, store=_store(args))
-        print(_describe_plan(plan.as_dict()))
-        print(cost.describe(cost.project_scene(s, plan=plan)))
-    results = run_scene(s, out, resume=args.resume, progress=not args.quiet, store=_store(args) or False)
+    prepared = prepare(s, store=_store(args) or False)       # every rank: the plan and projection it then runs
+    if is_root():
+        print(_describe_plan(prepared.plan.as_dict()))
+        print(describe(prepared.projections))
+    results = run_prepared(prepared, out, resume=args.resume, progress=not args.quiet)
     if results is None:          # an MPI rank other than 0
         return
     print(_summary_table(results.data))
@@ -153,7 +154,7 @@ def _cmd_calibrate(args):
     for e in engines:
         if e not in ("dsmc", "edmd", "md"):
             raise ParameterError("--engines", "a comma list of dsmc, edmd, md", args.engines)
-    rates = calibration.measure(engines, quick=args.quick)
+    rates = calibrate.measure(engines, quick=args.quick)
     path = calibration.save(rates, args.out)
     print(f"wrote {path}")
 

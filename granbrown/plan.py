@@ -2,12 +2,15 @@
 
 Engines read the plan; they do not re-decide it. Every effect is either simulated (with
 the reason it is needed) or skipped (with the reason it is not).
+
+It reads a resolved scene (api.load_scene: run.target_error already applied, `Scene.targeted`)
+and may import the theory, the engine registry and the run store; nothing of the target, the
+projection or `api`.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .cost import target_reason
 from .engines import engine_class, run_store
 from .theory import enskog_chi, epsilon, sonine_a2
 
@@ -121,6 +124,7 @@ def resolve(scene, store=None) -> Plan:
     """Physics plan per point, then the engine's own entries; with `store` (a folder), each point
     of an engine that keeps its runs looked up there (reused when kept)."""
     cls = engine_class(scene.engine)
+    reason = target_reason(scene)
     plans = []
     for p in scene.points():
         pp = physics_plan(p, scene)
@@ -128,7 +132,6 @@ def resolve(scene, store=None) -> Plan:
         if cls.statistical and _independent_trajectories(scene) == 1:
             pp.off("standard_errors", "one independent trajectory: values without standard errors (the "
                                       "*_stderr series are null); run at least 2")
-        reason = target_reason(scene)
         if reason:
             pp.on("target_error", reason)
         plans.append(pp)
@@ -136,6 +139,15 @@ def resolve(scene, store=None) -> Plan:
     if store is not None:
         run_store.look_up(plan, scene)
     return plan
+
+
+def target_reason(scene):
+    """The plan's words for what run.target_error set on a resolved scene (None without one)."""
+    if scene.targeted is None:
+        return None
+    table, key, count = scene.targeted
+    return (f"run.target_error = {scene.run['target_error']:g} (relative, {scene.run['target_quantity']}) -> "
+            f"{table}.{key} = {count}")
 
 
 def _independent_trajectories(scene):

@@ -73,6 +73,9 @@ class Scene:
     observe: tuple
     options: dict = field(default_factory=dict)   # the engine's own table, validated
     source: str = ""
+    #: (table, key, count) that run.target_error set (granbrown/target.py, when the scene is
+    #: loaded): a resolved scene; None when its counts are as written. Not part of its table.
+    targeted: tuple | None = None
 
     def __post_init__(self):
         for table in ("system", "run", "options"):
@@ -116,6 +119,17 @@ class Scene:
                 "system": dict(self.system), "run": {k: v for k, v in self.run.items() if k not in ignored},
                 "observe": {"quantities": list(self.observe)},
                 self.engine: dict(self.options), "source": self.source}
+
+    def editable(self) -> dict:
+        """to_dict without `source`: the table a changed scene is built from."""
+        data = self.to_dict()
+        data.pop("source", None)
+        return data
+
+    def with_overrides(self, overrides, source=None) -> Scene:
+        """The scene with `TABLE.KEY=VALUE` overrides (apply_overrides), validated again as a new
+        scene (from `source`, default this one's)."""
+        return from_dict(apply_overrides(self.editable(), overrides), self.source if source is None else source)
 
 
 def _validate_system(table):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import granbrown
-from granbrown import calibration, cost
+from granbrown import calibration, error_model
 from granbrown.api import load_scene
 from granbrown.cli import main
 from granbrown.engines import engine_class
@@ -36,7 +36,7 @@ def target_run(tmp_path_factory):
 def test_target_error_picks_the_trajectories_from_the_fokker_planck_variance(target_run):
     scene, _ = target_run
     p = scene.points()[0]
-    value, var = cost.variance_per_trajectory(p, scene.output_grid(p)["t_star"], 2)["temperature_ratio_plateau"]
+    value, var = error_model.variance_per_trajectory(p, scene.output_grid(p)["t_star"], 2)["temperature_ratio_plateau"]
     assert scene.run["trajectories"] == math.ceil(var / (0.004 * value) ** 2)
     assert "target_error" in resolve(scene).points[0]
 
@@ -46,7 +46,7 @@ def test_expected_standard_errors_match_the_measured_ones(target_run):
     expected errors must lie within Z of those."""
     scene, point = target_run
     p = scene.points()[0]
-    expected = cost.expected_errors(scene, p, scene.run["trajectories"])
+    expected = error_model.expected_errors(scene, p, scene.run["trajectories"])
     band = Z / math.sqrt(2 * (BATCHES - 1))
     measured = {"temperature_ratio_plateau": point.scalar("temperature_ratio_plateau")[1],
                 "reduced_diffusion": point.scalar("reduced_diffusion")[1],
@@ -151,6 +151,6 @@ def test_target_error_picks_the_replicas_of_the_gas_engines(scene_name):
     which those engines refuse)."""
     scene = load_scene(scene_name, ["system.alpha=0.9", "run.target_error=0.01"])
     p = scene.points()[0]
-    needed = cost.trajectories_for_target(scene, p, "temperature_ratio_plateau", 0.01)
+    needed = error_model.trajectories_for_target(scene, p, "temperature_ratio_plateau", 0.01)
     assert scene.options["replicas"] == max(2, math.ceil(needed / scene.options["tracers"]))
     assert "run.target_error" in scene.source

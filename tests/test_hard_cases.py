@@ -124,7 +124,7 @@ from pathlib import Path  # noqa: E402
 
 from conftest import write_dump  # noqa: E402
 import granbrown  # noqa: E402
-from granbrown import cost  # noqa: E402
+from granbrown import error_model  # noqa: E402
 from granbrown.errors import InelasticCollapseError, ParameterError  # noqa: E402
 from granbrown.parameters import Parameters  # noqa: E402
 from granbrown.theory import enskog_chi  # noqa: E402
@@ -368,13 +368,13 @@ def test_the_largest_seed_runs(tmp_path):
 def test_expected_errors_are_linear_in_samples_and_equal_the_dense_form(monkeypatch, top, spacing):
     p = Parameters(**D2)
     t = np.geomspace(top * 1e-3, top, 3000) if spacing == "log" else np.linspace(top / 3000, top, 3000)
-    dense = cost.variance_per_trajectory(p, t, 2)
-    monkeypatch.setattr(cost, "DENSE_LIMIT", 0)
-    linear = cost.variance_per_trajectory(p, t, 2)
+    dense = error_model.variance_per_trajectory(p, t, 2)
+    monkeypatch.setattr(error_model, "DENSE_LIMIT", 0)
+    linear = error_model.variance_per_trajectory(p, t, 2)
     for key, (value, var) in dense.items():
         assert linear[key][1] == pytest.approx(var, rel=1e-8), key
     monkeypatch.undo()
-    cost.variance_per_trajectory(p, np.geomspace(0.002, 2.0, 100_000), 2)      # was a 50000² matrix: 20 GB
+    error_model.variance_per_trajectory(p, np.geomspace(0.002, 2.0, 100_000), 2)      # was a 50000² matrix: 20 GB
 
 
 @slow

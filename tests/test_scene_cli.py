@@ -235,3 +235,118 @@ def test_library_entry_point_returns_numpy_series(tmp_path):
     assert (tmp_path / "results.json").exists() and (tmp_path / "report.md").exists()
     again = granbrown.Results.load(tmp_path)
     assert np.array_equal(again.points[0].series["t_star"], pt.series["t_star"])
+
+
+# ---- the path of a scene: load → target once → plan → project → run → results, each step once ----
+
+TARGETED = ["--set", "run.target_error=0.05", "--set", "run.samples=6", "--set", "run.t_star_max=2.0"]
+
+
+def _count_steps(monkeypatch):
+    """Counters on the work each step does per point, wherever it is called from: the target's
+    trajectories (target.py), the plan's physics (plan.py), the projection (projection.py)."""
+    from granbrown import plan, projection, target
+    calls = {"target": 0, "plan": 0, "projection": 0}
+    for module, name, key in [(target, "trajectories_for_target", "target"), (plan, "physics_plan", "plan"),
+                              (projection, "project", "projection")]:
+        real = getattr(module, name)
+
+        def counted(*args, _real=real, _key=key, **kw):
+            calls[_key] += 1
+            return _real(*args, **kw)
+        monkeypatch.setattr(module, name, counted)
+    return calls
+
+
+def test_a_scene_takes_one_way_to_its_results(tmp_path, monkeypatch, capsys):
+    """run_scene, `granbrown show` and `granbrown run` apply the target, resolve the plan and make
+    the projection once per point each: the CLI prints the preparation it then runs."""
+    import granbrown
+    from granbrown.api import load_scene
+    calls = _count_steps(monkeypatch)
+    n = len(load_scene("default", TARGETED[1::2]).points())
+    assert n == 2 and calls == {"target": n, "plan": 0, "projection": 0}
+
+    for key in calls:
+        calls[key] = 0
+    res = granbrown.run_scene("default", out=tmp_path / "lib", overrides=TARGETED[1::2], progress=False,
+                              report=False, store=False)
+    assert calls == {"target": n, "plan": n, "projection": n}
+    assert "target_error" in res.plan["reasons"] and res.data["cost"]["points"][0]["trajectories"] > 1
+
+    for key in calls:
+        calls[key] = 0
+    assert main(["show", "default", *TARGETED, "--no-store"]) == 0
+    shown = capsys.readouterr().out
+    assert calls == {"target": n, "plan": n, "projection": n}
+    assert "target_error: run.target_error = 0.05" in shown and "projected on this machine" in shown
+
+    for key in calls:
+        calls[key] = 0
+    assert main(["run", "default", *TARGETED, "--out", str(tmp_path / "cli"), "--quiet", "--no-store"]) == 0
+    assert calls == {"target": n, "plan": n, "projection": n}
+    ran = json.loads((tmp_path / "cli" / "results.json").read_text())
+    assert ran["cost"]["points"] == res.data["cost"]["points"]       # the same projection as the library's
+
+
+def test_a_resolved_scene_is_not_resolved_again():
+    from granbrown.api import load_scene
+    from granbrown.target import apply_target
+    s = load_scene("default", TARGETED[1::2])
+    table, key, count = s.targeted
+    assert (table, key) == ("run", "trajectories") and s.run["trajectories"] == count
+    assert apply_target(s) is s and load_scene(s) is s
+    assert load_scene(s, ["run.seed=2"]).targeted == s.targeted          # changed: resolved again, same counts
+    assert sc.load("default").targeted is None and "targeted" not in s.to_dict()
+
+
+#: each module of the cost model, and the modules above it that it must not import
+BELOW = {
+    "calibration": {"api", "cli", "plan", "projection", "target", "error_model", "calibrate", "studies", "report",
+                    "engines", "scene", "cost"},
+    "error_model": {"api", "cli", "plan", "projection", "target", "calibration", "calibrate", "studies", "report",
+                    "cost"},
+    "target": {"api", "cli", "plan", "projection", "calibration", "calibrate", "studies", "report", "cost"},
+    "projection": {"api", "cli", "plan", "target", "calibrate", "studies", "report", "cost"},
+    "plan": {"api", "cli", "projection", "target", "error_model", "calibration", "calibrate", "studies", "cost"},
+}
+
+
+def _imports(module):
+    """Every granbrown module a module's source imports, at the top or inside a function."""
+    import ast
+    import importlib.util
+    path = importlib.util.find_spec(f"granbrown.{module}").origin
+    found = set()
+    for node in ast.walk(ast.parse(open(path).read())):
+        if isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:             # relative to granbrown/ (these modules sit at its top)
+                base = "granbrown" + (f".{base}" if base else "")
+            names = [base] if node.module else [f"{base}.{a.name}" for a in node.names]
+            found |= {n for n in names if n.startswith("granbrown")}
+        elif isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name.startswith("granbrown")}
+    return {n.split(".")[1] for n in found if n != "granbrown"}
+
+
+@pytest.mark.parametrize("module", list(BELOW))
+def test_the_cost_model_imports_nothing_above_it(module):
+    assert not _imports(module) & BELOW[module], _imports(module) & BELOW[module]
+
+
+def test_the_cost_model_loads_without_api():
+    """Imported with the package's __init__ (which loads api) left out: nothing pulls api, the plan
+    or the CLI in."""
+    code = ("import sys, types, importlib, importlib.util\n"
+            "spec = importlib.util.find_spec('granbrown')\n"
+            "pkg = types.ModuleType('granbrown'); pkg.__path__ = list(spec.submodule_search_locations)\n"
+            "sys.modules['granbrown'] = pkg\n"
+            "for name in ('calibration', 'error_model', 'target', 'projection'):\n"
+            "    importlib.import_module('granbrown.' + name)\n"
+            "    above = {m for m in sys.modules if m in ('granbrown.api', 'granbrown.plan', 'granbrown.cli',\n"
+            "             'granbrown.calibrate', 'granbrown.report', 'granbrown.studies')}\n"
+            "    assert not above, (name, above)\n"
+            "print('ok')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr

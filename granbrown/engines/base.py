@@ -10,7 +10,7 @@ from ..parallel import is_root, world_size
 
 @dataclass(frozen=True)
 class Work:
-    """An engine's work at one point (granbrown/cost.py): `amount` per unit in `unit`s."""
+    """An engine's work at one point (granbrown/projection.py): `amount` per unit in `unit`s."""
     amount: float
     unit: str                   # "collisions", "steps" or "atom-steps"
     units: int                  # trajectories (dsmc) or replicas (md, edmd)

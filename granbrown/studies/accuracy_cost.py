@@ -31,7 +31,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 import numpy as np
 
 from ..api import kept_results, load_scene, run_scene
-from ..cost import apply_target, duration, project_scene
+from ..projection import duration, project_scene
 from ..engines.base import replicas_at_once
 from ..engines.gas_tracers import without_momentum_share
 from ..results import Results, write_rows
@@ -398,8 +398,7 @@ def md_paper_projection(q, target):
     name = {"T": "temperature_ratio_plateau", "D": "reduced_diffusion"}[q]
     scene = load_scene("fig7-md-paper", ["system.alpha=0.9", f"run.target_error={target}", f"run.target_quantity={name}",
                                          'observe.quantities=["temperature_ratio", "msd", "diffusion"]'])
-    scene = apply_target(scene)
-    return project_scene(scene)[0].wall_s
+    return project_scene(scene)[0].wall_s          # load_scene resolved the target
 
 
 def write_page(out, rows, bl, cases_meta, command):
