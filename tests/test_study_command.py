@@ -38,7 +38,8 @@ def test_each_study_module_provides_the_contract(name):
     studies.add_common_arguments(parser)
     mod.add_arguments(parser)                       # its own options next to --out and --runs, no clash
     args = parser.parse_args([])
-    assert (args.out, args.runs) == (studies.DEFAULT_OUT, studies.DEFAULT_RUNS)
+    # a study may keep its runs elsewhere by default (paper: runs/paper), and says so in DEFAULT_RUNS
+    assert (args.out, args.runs) == (studies.DEFAULT_OUT, getattr(mod, "DEFAULT_RUNS", studies.DEFAULT_RUNS))
 
 
 @pytest.mark.parametrize("name", list(studies.STUDIES))
