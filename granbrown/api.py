@@ -151,12 +151,15 @@ def prepare_output(out: Path, scene: Scene, resume=False):
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise collective(GranbrownError(f"cannot create the output folder {out}: {err.strerror or err}")) from None
-    if not is_root():
-        return
-    try:
-        (out / SCENE_FILE).write_text(json.dumps(rs.json_safe(scene.to_dict()), indent=1))
-    except OSError as err:
-        raise GranbrownError(f"cannot write into the output folder {out}: {err.strerror or err}") from None
+    failed = None
+    if is_root():                    # rank 0 writes; every rank hears whether it could (none left waiting)
+        try:
+            (out / SCENE_FILE).write_text(json.dumps(rs.json_safe(scene.to_dict()), indent=1))
+        except OSError as err:
+            failed = f"cannot write into the output folder {out}: {err.strerror or err}"
+    failed = world().bcast(failed)
+    if failed:
+        raise collective(GranbrownError(failed))
 
 
 def kept_results(scene_or_path, folder, overrides=()):

@@ -228,6 +228,18 @@ def _assert_md_frames_kept(out, serial, reference):
     return resumed
 
 
+def test_a_folder_rank_0_cannot_write_ends_every_rank_with_one_line(tmp_path):
+    """scene.json is written by rank 0 alone: when it cannot be (here a folder stands in its
+    place), every rank stops with the same error, instead of the others waiting for rank 0."""
+    scene = _scene(tmp_path, "dsmc")
+    out = tmp_path / "mpi"
+    (out / "scene.json").mkdir(parents=True)
+    proc = _run(2, scene, out, timeout=120)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("granbrown: error:")]
+    assert lines and all("cannot write into the output folder" in line for line in lines), proc.stderr
+
+
 @pytest.mark.parametrize("engine", _engines())
 def test_a_rank_that_raises_ends_the_run_with_one_line(tmp_path, engine):
     scene = _scene(tmp_path, engine)
