@@ -45,11 +45,6 @@ def load_scene(scene_or_path, overrides=()) -> Scene:
     return apply_target(load(None if scene_or_path is None else str(scene_or_path), overrides))
 
 
-def _editable(scene: Scene) -> dict:
-    """Scene.editable (kept for the callers that name it here)."""
-    return scene.editable()
-
-
 @dataclass(frozen=True)
 class Prepared:
     """A scene ready to run: resolved (run.target_error applied), its plan (every MPI rank holds
@@ -169,10 +164,17 @@ def kept_results(scene_or_path, folder, overrides=()):
     if not path.is_file():
         return None
     res = rs.Results.load(folder)
+    return res if same_scene(res.data["scene"], scene_or_path, overrides) else None
+
+
+def same_scene(held, scene_or_path, overrides=()) -> bool:
+    """Whether a scene as a folder records it (scene.json, or results.json's "scene") is this
+    very scene, every setting the same (where it came from aside)."""
+    if not isinstance(held, dict):
+        return False
     wanted = load_scene(scene_or_path, overrides).editable()
-    held = {k: v for k, v in res.data["scene"].items() if k != "source"}
-    same = json.dumps(rs.json_safe(wanted), sort_keys=True) == json.dumps(rs.json_safe(held), sort_keys=True)
-    return res if same else None
+    held = {k: v for k, v in held.items() if k != "source"}
+    return json.dumps(rs.json_safe(wanted), sort_keys=True) == json.dumps(rs.json_safe(held), sort_keys=True)
 
 
 def run_kept(scene_or_path, folder, overrides=()):

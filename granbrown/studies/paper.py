@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import api, theory
 from ..errors import GranbrownError
+from ..projection import duration
 from ..report.figures import series_figure
 from ..report.markdown import SERIES_THEORY, point_parameters, result_notes
 from ..report.paper_figures import PAPER_FIGURES, time_in_mean_free_times
@@ -164,10 +165,7 @@ def _holds(folder, scene, overrides):
         data = json.loads((Path(folder) / api.SCENE_FILE).read_text())
     except (OSError, ValueError):
         return False
-    if not isinstance(data, dict):
-        return False
-    wanted = json.dumps(json_safe(api._editable(api.load_scene(scene, overrides))), sort_keys=True)
-    return json.dumps(json_safe({k: v for k, v in data.items() if k != "source"}), sort_keys=True) == wanted
+    return api.same_scene(data, scene, overrides)
 
 
 def kept_or_run(scene, folder, overrides=(), store=DEFAULT_STORE, progress=True):
@@ -240,13 +238,7 @@ def sig(dev):
 
 
 def wall(seconds):
-    if seconds is None:
-        return "–"
-    if seconds < 90:
-        return f"{seconds:.3g} s"
-    if seconds < 5400:
-        return f"{seconds / 60:.3g} min"
-    return f"{seconds / 3600:.3g} h"
+    return "–" if seconds is None else duration(seconds)
 
 
 def point_label(pt, points):

@@ -43,8 +43,8 @@ def layer_table(offsets, d):
 
 
 def new_cells(cells, d, capacity):
-    """Empty slots (F, count) and a scratch row for the scans. An empty slot holds NaN (no pair
-    test would let it through)."""
+    """Empty slots (F, count) and a scratch row for the scans. A scan reads only the first
+    count[c] slots of a cell; the rest start as NaN and keep whatever last left them."""
     return np.full((cells, slot_fields(d), capacity), np.nan), np.zeros(cells, np.int64), np.zeros(capacity)
 
 
@@ -104,8 +104,6 @@ def remove(I, F, count, i, m, d):
         for f in range(F.shape[1]):
             F[c, f, s] = F[c, f, last]
         I[int(F[c, 2 * d + 2, s]), SLOT] = s
-    for f in range(F.shape[1]):
-        F[c, f, last] = np.nan
     count[c] = last
     I[i, SLOT] = -1
 
@@ -123,7 +121,6 @@ def fill(P, I, F, count, L, w, m, d):
     if most > F.shape[2]:
         return most
     count[:] = 0
-    F[:] = np.nan
     for i in range(n):
         append(P, I, F, count, i, d, m)
     return 0
@@ -193,7 +190,7 @@ def _scan_cell(F, I, c, n, sh, xi, vi, ri, t, best, tracer, d):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _periodic(c, m, L):
+def periodic(c, m, L):
     """Cell index c − 1 … m along one side, wrapped into the grid, and the shift of its image."""
     if c < 0:
         return m - 1, -L
@@ -228,9 +225,9 @@ def scan(P, I, F, count, nbr, shift, layer, buf, c0, code, i, t, L, d):
         elif code == 3:
             y0 = 1
         for oy in range(y0, y1 + 1):
-            ny, shy = _periodic(cy + oy, m, L)
+            ny, shy = periodic(cy + oy, m, L)
             for ox in range(x0, x1 + 1):
-                nx, shx = _periodic(cx + ox, m, L)
+                nx, shx = periodic(cx + ox, m, L)
                 c = nx + m * ny
                 best, s = _scan_cell2(F, I, c, count[c], shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf)
                 if s >= 0:

@@ -140,17 +140,12 @@ def _destination(I, i, m):
     cx, cy, cz = I[i, CELL], I[i, CELL + 1], I[i, CELL + 2]
     step = 1 if code & 1 else -1
     if k == 0:
-        cx = _wrapped(cx + step, m)
+        cx = cells.periodic(cx + step, m, 0.0)[0]
     elif k == 1:
-        cy = _wrapped(cy + step, m)
+        cy = cells.periodic(cy + step, m, 0.0)[0]
     else:
-        cz = _wrapped(cz + step, m)
+        cz = cells.periodic(cz + step, m, 0.0)[0]
     return cx + m * (cy + m * cz)
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _wrapped(c, m):
-    return m - 1 if c < 0 else (0 if c == m else c)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -162,18 +157,10 @@ def _cross(P, Q, I, F, count, nbr, shift, layer, buf, i, t, prm, ip):
     code = I[i, XD]
     k = code // 2
     cells.remove(I, F, count, i, m, d)
-    if code % 2 == 1:
-        I[i, CELL + k] += 1
-        if I[i, CELL + k] == m:
-            I[i, CELL + k] = 0
-            P[i, X + k] -= prm[P_L]
-            I[i, IMG + k] += 1
-    else:
-        I[i, CELL + k] -= 1
-        if I[i, CELL + k] < 0:
-            I[i, CELL + k] = m - 1
-            P[i, X + k] += prm[P_L]
-            I[i, IMG + k] -= 1
+    I[i, CELL + k], image = cells.periodic(I[i, CELL + k] + (1 if code % 2 == 1 else -1), m, prm[P_L])
+    if image != 0.0:                              # through the box's side: the position re-enters
+        P[i, X + k] -= image
+        I[i, IMG + k] += 1 if image > 0.0 else -1
     cells.append(P, I, F, count, i, d, m)
     c = cell_id(I, i, m)
     best, partner = cells.scan(P, I, F, count, nbr, shift, layer, buf, c, code, i, t, prm[P_L], d)
