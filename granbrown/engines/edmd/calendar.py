@@ -4,10 +4,10 @@ heap[k] is the particle at heap position k and hk[k] its event time (kept in hea
 sift compares contiguous keys); where[i] is the position of particle i. Changing one key costs
 O(log N); the earliest event is (heap[0], hk[0]).
 """
-import numba as nb
+from .jit import event_kernel
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@event_kernel(inline="always")
 def sift_up(heap, hk, where, k):
     i, t = heap[k], hk[k]
     while k > 0:
@@ -21,7 +21,7 @@ def sift_up(heap, hk, where, k):
     where[i] = k
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@event_kernel(inline="always")
 def sift_down(heap, hk, where, k):
     n = heap.shape[0]
     i, t = heap[k], hk[k]
@@ -40,7 +40,7 @@ def sift_down(heap, hk, where, k):
     where[i] = k
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@event_kernel(inline="always")
 def set_key(heap, hk, where, i, t):
     """Give particle i the event time t and restore the heap."""
     k = where[i]
@@ -52,18 +52,23 @@ def set_key(heap, hk, where, i, t):
         sift_down(heap, hk, where, k)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def key_of(hk, where, i):
     return hk[where[i]]
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
+def heapify(heap, hk, where):
+    """Restore heap order over all positions (O(N))."""
+    for k in range(heap.shape[0] // 2 - 1, -1, -1):
+        sift_down(heap, hk, where, k)
+
+
+@event_kernel()
 def build(heap, hk, where, key):
     """Heapify all particles with the event times key[i] (O(N))."""
-    n = heap.shape[0]
-    for i in range(n):
+    for i in range(heap.shape[0]):
         heap[i] = i
         hk[i] = key[i]
         where[i] = i
-    for k in range(n // 2 - 1, -1, -1):
-        sift_down(heap, hk, where, k)
+    heapify(heap, hk, where)

@@ -15,6 +15,7 @@ import numba as nb
 import numpy as np
 
 from ..dsmc.rng import seed_stream, uniform
+from .jit import event_kernel
 from .layout import CELL, DIAM, IMG, SLOT, TRACER, TU, V, X, slot_fields
 
 INF = np.inf
@@ -56,12 +57,12 @@ def grown(F, capacity):
     return F2, np.zeros(capacity)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def cell_id(I, i, m):
     return I[i, CELL] + m * (I[i, CELL + 1] + m * I[i, CELL + 2])
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def wrap(P, I, i, L, w, m, d):
     """Wrap particle i into the box (counting images) and set its cell from its position."""
     for k in range(d):
@@ -74,7 +75,7 @@ def wrap(P, I, i, L, w, m, d):
         I[i, CELL + k] = min(m - 1, int(P[i, X + k] / w))
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@event_kernel(inline="always")
 def sync(P, I, F, i, d, m):
     """Copy particle i's state into its slot."""
     c, s = cell_id(I, i, m), I[i, SLOT]
@@ -86,7 +87,7 @@ def sync(P, I, F, i, d, m):
     F[c, 2 * d + 2, s] = i
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def append(P, I, F, count, i, d, m):
     """Put particle i into the last slot of its cell (the caller checked the room)."""
     c = cell_id(I, i, m)
@@ -95,7 +96,7 @@ def append(P, I, F, count, i, d, m):
     sync(P, I, F, i, d, m)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def remove(I, F, count, i, m, d):
     """Take particle i out of its cell: the cell's last particle moves into its slot."""
     c, s = cell_id(I, i, m), I[i, SLOT]
@@ -128,7 +129,7 @@ def fill(P, I, F, count, L, w, m, d):
 
 # --- pair scans --------------------------------------------------------------------------
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@event_kernel(inline="always")
 def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf):
     """Earliest contact time (from t) with the n particles of cell c, images shifted by
     (shx, shy), in d = 2; the slot, or −1 if none before `best`. Two passes: the first, over
@@ -161,7 +162,7 @@ def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf
     return best, hit
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def _scan_cell(F, I, c, n, sh, xi, vi, ri, t, best, tracer, d):
     """The same in any d."""
     hit = -1
@@ -189,7 +190,7 @@ def _scan_cell(F, I, c, n, sh, xi, vi, ri, t, best, tracer, d):
     return best, hit
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@event_kernel(inline="always")
 def periodic(c, m, L):
     """Cell index c − 1 … m along one side, wrapped into the grid, and the shift of its image."""
     if c < 0:
@@ -199,7 +200,7 @@ def periodic(c, m, L):
     return c, 0.0
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def scan(P, I, F, count, nbr, shift, layer, buf, c0, code, i, t, L, d):
     """(absolute time, partner) of i's earliest collision with the particles of the cells around
     cell c0: all of them if code < 0, else the layer that a crossing of that code made adjacent.
@@ -233,15 +234,12 @@ def scan(P, I, F, count, nbr, shift, layer, buf, c0, code, i, t, L, d):
                 if s >= 0:
                     partner = int(F[c, 6, s])
         return t + best, partner
-    xi, vi, sh = np.empty(d), np.empty(d), np.empty(d)
-    for k in range(d):
-        xi[k] = P[i, X + k] + P[i, V + k] * age
-        vi[k] = P[i, V + k]
+    xi = (P[i, X] + P[i, V] * age, P[i, X + 1] + P[i, V + 1] * age, P[i, X + 2] + P[i, V + 2] * age)
+    vi = (P[i, V], P[i, V + 1], P[i, V + 2])
     for a in range(cells):
         e = a if code < 0 else layer[code, a]
         c = nbr[c0, e]
-        for k in range(d):
-            sh[k] = shift[c0, e, k]
+        sh = (shift[c0, e, 0], shift[c0, e, 1], shift[c0, e, 2])
         best, s = _scan_cell(F, I, c, count[c], sh, xi, vi, ri, t, best, tracer, d)
         if s >= 0:
             partner = int(F[c, 2 * d + 2, s])

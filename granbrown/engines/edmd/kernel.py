@@ -26,6 +26,7 @@ import numpy as np
 from ..dsmc.rng import normal_pair, seed_stream
 from . import calendar, cells
 from .cells import cell_id, sync
+from .jit import event_kernel
 from .layout import CC, CELL, CJ, CNT, CT, DIAM, IMG, LAST, MASS, NI, NP, NQ, RAPID, SLOT, TRACER, TU, V, XD, XT, X
 
 # g: the run's floating state
@@ -74,7 +75,7 @@ def room(S, capacity):
 
 # --- predictions -------------------------------------------------------------------------
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def cross_time(P, I, i, w, d):
     """(time, code) of i's next cell-boundary crossing; code = 2·dim + (1 if upward)."""
     best, code = INF, -1
@@ -95,7 +96,7 @@ def cross_time(P, I, i, w, d):
     return P[i, TU] + best, code
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def predict(P, Q, I, F, count, nbr, shift, layer, buf, i, t, prm, ip):
     """Recompute all of i's events from time t; returns its new calendar key (the caller
     puts it in the calendar)."""
@@ -123,7 +124,7 @@ def schedule_all(P, Q, I, heap, hk, where, F, count, nbr, shift, layer, buf, t, 
     return 0
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def _advance(P, i, t, d):
     for k in range(d):
         P[i, X + k] += P[i, V + k] * (t - P[i, TU])
@@ -132,7 +133,7 @@ def _advance(P, i, t, d):
 
 # --- events ----------------------------------------------------------------------------
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def _destination(I, i, m):
     """The cell that i's pending crossing leads into."""
     code = I[i, XD]
@@ -148,7 +149,7 @@ def _destination(I, i, m):
     return cx + m * (cy + m * cz)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def _cross(P, Q, I, F, count, nbr, shift, layer, buf, i, t, prm, ip):
     """i reaches a cell boundary: move it to the next cell, keep its pending collision, and
     look for a partner in the newly adjacent layer only."""
@@ -172,12 +173,12 @@ def _cross(P, Q, I, F, count, nbr, shift, layer, buf, i, t, prm, ip):
     return min(Q[i, CT], Q[i, XT])
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def _kinetic(P, Q, p):
     return 0.5 * Q[p, MASS] * (P[p, V] ** 2 + P[p, V + 1] ** 2 + P[p, V + 2] ** 2)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def _collide(P, Q, I, i, j, t, g, c, prm, ip):
     """Normal-restitution collision of i and j at time t. Returns the change of the gas's
     kinetic energy; applies the TC model and counts near-collapse runs."""
@@ -227,7 +228,7 @@ def _collide(P, Q, I, i, j, t, g, c, prm, ip):
 
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def _rescale(P, Q, I, heap, hk, where, F, t, g, c, prm, ip):
     """Multiply every velocity by f = T_g^(−½) (an exact change of time variable) and
     restart the clock at 0: positions synchronised, event times mapped (t_k − t)/f.
@@ -243,30 +244,33 @@ def _rescale(P, Q, I, heap, hk, where, F, t, g, c, prm, ip):
       as it is); only the cell crossings, which see absolute velocities, are predicted again."""
     d, m = ip[I_D], ip[I_M]
     n = P.shape[0]
-    momentum = np.zeros(3)
-    mass = 0.0
+    px = py = pz = mass = 0.0
     for i in range(n):
         _advance(P, i, t, d)
         P[i, TU] = 0.0
         mass += Q[i, MASS]
-        for k in range(d):
-            momentum[k] += Q[i, MASS] * P[i, V + k]
+        px += Q[i, MASS] * P[i, V]
+        py += Q[i, MASS] * P[i, V + 1]
+        if d == 3:
+            pz += Q[i, MASS] * P[i, V + 2]
     energy = 0.0
     for i in range(n):
-        for k in range(d):
-            P[i, V + k] -= momentum[k] / mass
+        P[i, V] -= px / mass
+        P[i, V + 1] -= py / mass
+        if d == 3:
+            P[i, V + 2] -= pz / mass
         if not I[i, TRACER]:
             energy += _kinetic(P, Q, i)
     f = 1.0 / math.sqrt(2.0 * energy / prm[P_DOF])
-    times = np.empty(n)
     for i in range(n):
         for k in range(d):
             P[i, V + k] *= f
         sync(P, I, F, i, d, m)
         Q[i, CT] = (Q[i, CT] - t) / f
         Q[i, XT], I[i, XD] = cross_time(P, I, i, prm[P_W], d)
-        times[i] = min(Q[i, CT], Q[i, XT])
-    calendar.build(heap, hk, where, times)
+        heap[i], where[i] = i, i
+        hk[i] = min(Q[i, CT], Q[i, XT])
+    calendar.heapify(heap, hk, where)
     g[G_ENERGY] = energy * f * f
     g[G_LOG_SCALE] += math.log(f)
     c[C_RESCALES] += 1
@@ -277,32 +281,11 @@ FLOW_MODES = np.array([[1, 0], [0, 1], [1, 1], [1, -1]], np.int64)
 N_FLOW = FLOW_MODES.shape[0]
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _flow(P, I, t, L, modes):
-    """Fourier amplitudes û_k = (1/N_g) Σ_j v_j e^(−ik·x_j) of the gas velocity (d = 2), as
-    (mode, component, re/im), and the sampling-noise level Σ_j |v_j|²/N_g² of each |û_k|²."""
-    amp = np.zeros((modes.shape[0], 2, 2))
-    total, ng = 0.0, 0
-    for j in range(P.shape[0]):
-        if I[j, TRACER]:
-            continue
-        ng += 1
-        x = P[j, X] + P[j, V] * (t - P[j, TU])
-        y = P[j, X + 1] + P[j, V + 1] * (t - P[j, TU])
-        total += P[j, V] ** 2 + P[j, V + 1] ** 2
-        for m in range(modes.shape[0]):
-            phase = 2.0 * np.pi / L * (modes[m, 0] * x + modes[m, 1] * y)
-            c, s = math.cos(phase), math.sin(phase)
-            for q in range(2):
-                amp[m, q, 0] += P[j, V + q] * c
-                amp[m, q, 1] -= P[j, V + q] * s
-    return amp / ng, total / (ng * ng)
-
-
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def _record(P, I, t, ids, out_x, out_v, out_u, out_flow, k, L, d):
-    """The tracers' unwrapped positions and velocities at time t; in d = 2 also the resolved gas
-    flow u(x) = Σ_k 2 Re(û_k e^(ik·x)) at each tracer, and |û_k|² and its noise level."""
+    """The tracers' unwrapped positions and velocities at time t; in d = 2 also the gas's
+    longest-wavelength flow modes û_k = (1/N_g) Σ_j v_j e^(−ik·x_j), |û_k|² and its sampling-noise
+    level Σ_j |v_j|²/N_g², and the resolved flow u(x) = Σ_k 2 Re(û_k e^(ik·x)) at each tracer."""
     for a in range(ids.shape[0]):
         i = ids[a]
         for q in range(d):
@@ -310,23 +293,40 @@ def _record(P, I, t, ids, out_x, out_v, out_u, out_flow, k, L, d):
             out_v[k, a, q] = P[i, V + q]
     if d != 2:
         return
-    amp, noise = _flow(P, I, t, L, FLOW_MODES)
-    for m in range(N_FLOW):
-        out_flow[k, m] = amp[m, 0, 0] ** 2 + amp[m, 0, 1] ** 2 + amp[m, 1, 0] ** 2 + amp[m, 1, 1] ** 2
-    out_flow[k, N_FLOW] = noise
-    for a in range(ids.shape[0]):
-        i = ids[a]
-        x = P[i, X] + P[i, V] * (t - P[i, TU])
-        y = P[i, X + 1] + P[i, V + 1] * (t - P[i, TU])
-        for m in range(N_FLOW):
-            phase = 2.0 * np.pi / L * (FLOW_MODES[m, 0] * x + FLOW_MODES[m, 1] * y)
+    total, ng = 0.0, 0
+    for j in range(P.shape[0]):
+        if not I[j, TRACER]:
+            ng += 1
+            total += P[j, V] ** 2 + P[j, V + 1] ** 2
+    out_flow[k, N_FLOW] = total / (ng * ng)
+    for mode in range(N_FLOW):
+        kx, ky = FLOW_MODES[mode, 0], FLOW_MODES[mode, 1]
+        xr = xi = yr = yi = 0.0                 # û_k: (x, y) component, real and imaginary part
+        for j in range(P.shape[0]):
+            if I[j, TRACER]:
+                continue
+            x = P[j, X] + P[j, V] * (t - P[j, TU])
+            y = P[j, X + 1] + P[j, V + 1] * (t - P[j, TU])
+            phase = 2.0 * np.pi / L * (kx * x + ky * y)
             c, s = math.cos(phase), math.sin(phase)
-            for q in range(2):
-                out_u[k, a, q] += 2.0 * (amp[m, q, 0] * c - amp[m, q, 1] * s)
+            xr += P[j, V] * c
+            xi -= P[j, V] * s
+            yr += P[j, V + 1] * c
+            yi -= P[j, V + 1] * s
+        xr, xi, yr, yi = xr / ng, xi / ng, yr / ng, yi / ng
+        out_flow[k, mode] = xr ** 2 + xi ** 2 + yr ** 2 + yi ** 2
+        for a in range(ids.shape[0]):
+            i = ids[a]
+            x = P[i, X] + P[i, V] * (t - P[i, TU])
+            y = P[i, X + 1] + P[i, V + 1] * (t - P[i, TU])
+            phase = 2.0 * np.pi / L * (kx * x + ky * y)
+            c, s = math.cos(phase), math.sin(phase)
+            out_u[k, a, 0] += 2.0 * (xr * c - xi * s)
+            out_u[k, a, 1] += 2.0 * (yr * c - yi * s)
 
 
 
-@nb.njit(cache=True, error_model="numpy")
+@event_kernel()
 def run(P, Q, I, heap, hk, where, F, count, nbr, shift, layer, buf, g, c, prm, ip, clock_end, out_clock, ids,
         out_x, out_v, out_u, out_flow, out_tg, hist_clock, hist_lnt):
     """Events until the collision clock reaches clock_end. Records the particles `ids` at the
