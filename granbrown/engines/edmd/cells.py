@@ -134,7 +134,9 @@ def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf
     """Earliest contact time (from t) with the n particles of cell c, images shifted by
     (shx, shy), in d = 2; the slot, or −1 if none before `best`. Two passes: the first, over
     contiguous fields and without a branch (so it vectorises), keeps the discriminant of the
-    pairs that approach; the second solves for the few with a positive one."""
+    pairs that approach; the second solves for the few with a positive one. (Unsigned indices:
+    numba then emits no negative-index wraparound per access.)"""
+    c, n = np.uint64(c), np.uint64(n)
     for s in range(n):
         age = t - F[c, 4, s]
         dx = F[c, 0, s] + F[c, 2, s] * age + shx - xi
@@ -158,7 +160,7 @@ def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf
             if dt < best:
                 if tracer and I[int(F[c, 6, s]), TRACER]:
                     continue                        # tracers pass through each other
-                best, hit = dt, s
+                best, hit = dt, np.int64(s)
     return best, hit
 
 
