@@ -21,7 +21,7 @@ from .api import run_quietly
 
 #: edmd calibration grid (d = 2): solid fractions and cell sizes at N = 3025, plus one larger N
 EDMD_PHI = (0.001, 0.01, 0.1)
-EDMD_CELLS = (2.0, 8.0, 24.0)
+EDMD_CELLS = (2.0, 8.0, 16.0)
 EDMD_N, EDMD_LARGE_N = 3025, 30250
 #: md calibration: solid fractions of a 3025-disk LAMMPS gas
 MD_PHI = (0.001, 0.05)

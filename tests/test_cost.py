@@ -122,8 +122,8 @@ def test_edmd_rates_interpolate_between_calibrated_densities():
     mid = calibration.rate(("edmd", 2, math.sqrt(0.001 * 0.01), 3025, 8.0), rates)[0]
     assert mid == pytest.approx(math.sqrt(low * high))
     assert calibration.rate(("edmd", 2, 0.001, 3025, 10.0), rates)[0] == pytest.approx(grid[(0.001, 8.0)])
-    bigger = calibration.rate(("edmd", 2, 0.001, 30250, 24.0), rates)[0]
-    assert bigger == pytest.approx(grid[(0.001, 24.0)] * 10 ** -rates["edmd"]["size_exponent"])
+    bigger = calibration.rate(("edmd", 2, 0.001, 30250, 16.0), rates)[0]
+    assert bigger == pytest.approx(grid[(0.001, 16.0)] * 10 ** -rates["edmd"]["size_exponent"])
 
 
 @pytest.mark.parametrize("change, message", [

@@ -32,9 +32,9 @@ from .replica import EDMDSetup, run_replica
 EVENTS_PER_COLLISION_BUDGET = 100
 #: (solid fraction, gas particles per cell) that made the fewest seconds per collision in
 #: `scripts/bench_edmd.py --breakdown` (N = 3025, one core): a dilute gas crosses many cells per
-#: collision, so its best cells are large now that a pair test costs about 1.5 ns and a crossing
-#: or stale event about 500 ns (the breakdown's fit); a dense one collides before it crosses
-FASTEST_CELLS = ((0.001, 24.0), (0.01, 8.0), (0.1, 3.0))
+#: collision, so its best cells are large now that a pair test costs about 1.7 ns and a crossing
+#: or stale event about 320 ns (the breakdown's fit); a dense one collides before it crosses
+FASTEST_CELLS = ((0.001, 16.0), (0.01, 8.0), (0.1, 2.0))
 
 
 def _auto_or_positive(name, value):
