@@ -50,7 +50,12 @@ def test_small_page_has_every_figure(made):
         assert "(σ)" in table[0], n
     assert "store" in sections[8] and "not simulated again" in sections[8]          # fig8 reuses fig7's runs
     assert "What the project finds" in sections[6]
-    assert "## Beyond the paper" in text and "**Not run yet:** α = 0.8" in text
+    beyond = text.split("## Beyond the paper", 1)[1]
+    for alpha in ("0.9", "0.8"):                    # docs/many_tracers.csv has both α
+        for n in (7, 8):
+            assert f"![Fig. {n} at 10⁵ trajectories, α = {alpha}](paper_fig{n}_many_tracers_alpha{alpha.replace('.', '')}.png)" in beyond
+        assert f"α = {alpha}, measured ε = " in beyond
+    assert "Not run yet" not in beyond
     for name in re.findall(r"\]\((paper_fig[^)]+\.png)\)", text):
         assert (root / "docs" / name).is_file(), name
 

@@ -2,14 +2,15 @@
 
     granbrown study many-tracers --out docs/ [--gas-replicas 6]
 
-edmd at the paper's Fig. 7/8 point (α = 0.9) with 150 tracers per 3025-disk gas and the gas's
-restitution compensated, against DSMC at the measured ε and the three theory levels; what many
-tracers do to the gas (cooling, density, velocity distribution, encounters, momentum share).
-Runs are kept in RUNS/many_tracers* (resumed).
+edmd at the paper's Fig. 7/8 point, α = 0.9 and α = 0.8, with many tracers per 3025-disk gas and
+the gas's restitution compensated, against DSMC at each measured ε and the three theory levels;
+what many tracers do to the gas (cooling, density, velocity distribution, encounters, momentum
+share). Runs are kept in RUNS/many_tracers* (resumed).
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -24,19 +25,53 @@ from ..theory.hydrodynamics import backflow_estimate
 from .common import band, command, edmd_replica_files, gas_fourth_moment, plt, prepare, write_page
 
 NAME = "many-tracers"
-#: tracers per 3025-disk gas: 5 % of the disks (the cost per trajectory falls as N/K)
-MANY_TRACERS = 150
-#: gas restitution that brings the cooling rate of the gas with 150 tracers back to the paper's
-#: (found by two pilots: tracer-gas collisions at alpha = 0.9 dissipate ~10x more than gas-gas)
-COMPENSATED_ALPHA_G = 0.99596
-MANY_REPLICAS = 667                     # x 150 = 100050 trajectories
+GAS = 3025
+
+
+@dataclass(frozen=True)
+class ManyTracers:
+    """One α of the study: K tracers per gas, the gas restitution that compensates their cooling,
+    and gases enough for 10⁵ trajectories."""
+    alpha: float
+    tracers: int
+    alpha_g: float
+    replicas: int
+    folder: str
+
+    @property
+    def scene_overrides(self):
+        return (f"system.alpha={self.alpha}",)
+
+    @property
+    def overrides(self):
+        return (f"system.alpha_g={self.alpha_g}", f"edmd.tracers={self.tracers}", f"edmd.replicas={self.replicas}",
+                f"edmd.cell_particles={CELLS}")
+
+    @property
+    def trajectories(self):
+        return self.tracers * self.replicas
+
+
+#: The gas cools through its own collisions, (1 − α_g²)(1 − 1.17 K/N), and through the tracers',
+#: 1.42 (K/N)(1 − α²), in units where the paper's gas has 1 − 0.99²: fitted to the measured ε of
+#: two pilots at α = 0.9 (K = 30 at α_g = 0.99: +12.3 %; K = 150 at α_g = 0.99596: +5.5 %).
+#: α = 0.8 dissipates 1.9 times more per tracer collision, so 150 tracers would need α_g > 1;
+#: 75 tracers at α_g = 0.99576 give the tracers the same 64 % of the cooling as 150 do at α = 0.9.
+POINTS = (ManyTracers(0.9, 150, 0.99596, 667, "many_tracers"),
+          ManyTracers(0.8, 75, 0.99576, 1334, "many_tracers_alpha08"))
 PAPER = Parameters(2, 0.02, 0.9, 0.99, solid_fraction=1.0383e-3)
-#: the scene of every edmd run here: fig7 at α = 0.9, with the overrides of each run after these
-SCENE, SCENE_OVERRIDES = "fig7", ("system.alpha=0.9",)
-#: the production run: its folder under --runs, and its overrides
-PRODUCTION = "many_tracers"
-PRODUCTION_OVERRIDES = (f"system.alpha_g={COMPENSATED_ALPHA_G}", f"edmd.tracers={MANY_TRACERS}",
-                        f"edmd.replicas={MANY_REPLICAS}")
+#: gas particles per cell of every edmd run here: "auto" when they were made (a replica's cell
+#: size is part of its settings, as its event order on ties depends on it)
+CELLS = 23.6
+#: the scene of every edmd run here: fig7, at each point's α
+SCENE = "fig7"
+#: the α = 0.9 production run, which the accuracy-cost page reads back
+PRODUCTION = POINTS[0].folder
+
+
+def point_for(alpha):
+    """The study's point at this α (KeyError-like GranbrownError-free lookup: None if absent)."""
+    return next((pt for pt in POINTS if math.isclose(pt.alpha, alpha)), None)
 
 
 def add_arguments(parser):
@@ -45,14 +80,14 @@ def add_arguments(parser):
 
 
 def _edmd(out, overrides, resume=True):
-    return run_scene(SCENE, out=out, overrides=[*SCENE_OVERRIDES, *overrides], resume=resume, progress=True,
-                     report=False)
+    return run_scene(SCENE, out=out, overrides=list(overrides), resume=resume, progress=True, report=False)
 
 
 def kept_production(runs):
-    """The finished production run kept in RUNS/many_tracers when it is one of these very
+    """The finished α = 0.9 production run kept in RUNS/many_tracers when it is one of these very
     settings (else None): the accuracy-cost page reads it back as its 10⁵-trajectory edmd point."""
-    return kept_results(SCENE, Path(runs) / PRODUCTION, [*SCENE_OVERRIDES, *PRODUCTION_OVERRIDES])
+    pt = POINTS[0]
+    return kept_results(SCENE, Path(runs) / pt.folder, [*pt.scene_overrides, *pt.overrides])
 
 
 def _encounters(folder, L, contact=1.0):
@@ -86,146 +121,208 @@ def _epsilon_spread(folder, p, options):
     rates = []
     for path in edmd_replica_files(folder):
         with np.load(path) as f:
-            rates.append(replica_cooling_rate({k: f[k] for k in ("history_clock", "history_log_temperature")}))
+            rate, _ = replica_cooling_rate({k: f[k] for k in ("history_clock", "history_log_temperature")})
+            rates.append(rate)
     eps = np.array(rates) / (2 * p.a * float(theory.friction_coefficient(p, n, 1.0)))
     return float(eps.mean()), float(eps.std(ddof=1) / math.sqrt(eps.size))
 
 
-def run(args):
-    runs, out = prepare(args)
-    paper_eps = theory.epsilon(PAPER)
-    # 1. what many tracers do to the cooling: 1 % of the disks, uncompensated
-    plain = _edmd(runs / "many_tracers_plain_k30", ["edmd.tracers=30", "edmd.replicas=4", "run.seed=3"])
-    plain_eps = plain.points[0].scalar("epsilon_measured")[0]
-    # 2. the production: 5 % tracers, gas restitution compensated
-    prod = _edmd(runs / PRODUCTION, PRODUCTION_OVERRIDES)
+def _sigma(a, da, b, db=0.0):
+    return (a - b) / math.hypot(da, db)
+
+
+def measure(point, runs, gas_replicas):
+    """Everything the page says about one α: the production run, DSMC at its measured ε, the
+    theory levels on its time grid, the gas's fourth moment and the tracer encounters."""
+    folder = runs / point.folder
+    prod = _edmd(folder, [*point.scene_overrides, *point.overrides])
     pt = prod.points[0]
-    folder = runs / PRODUCTION
     p = Parameters(**pt.parameters)
+    paper = PAPER.replace(alpha=point.alpha)
     eps_m, eps_err = _epsilon_spread(folder, p, prod.scene["edmd"])
-    pm = theory.at_epsilon(PAPER, pt.scalar("epsilon_measured")[0])
-    # 3. DSMC at the measured ε (Δ rescaled by at_epsilon), 10^5 trajectories
+    pm = theory.at_epsilon(paper, pt.scalar("epsilon_measured")[0])
     t = pt.series["t_star"]             # DSMC on the same t* grid (log spaced, as the edmd outputs)
-    dsmc = run_scene("fig7-dsmc", out=runs / f"many_tracers_dsmc_{pm.mass_ratio:.6f}", resume=True, progress=False,
-                     report=False, overrides=["system.alpha=0.9", f"system.mass_ratio={float(pm.mass_ratio)!r}",
-                                              f"run.t_star_max={float(t[-1])!r}", f"run.t_star_min={float(t[0])!r}",
-                                              f"run.samples={t.size}"]).points[0]
+    dsmc = run_scene("fig7-dsmc", out=runs / f"many_tracers_dsmc_a{point.alpha:g}_{pm.mass_ratio:.6f}", resume=True,
+                     progress=False, report=False,
+                     overrides=[f"system.alpha={point.alpha}", f"system.mass_ratio={float(pm.mass_ratio)!r}",
+                                f"run.t_star_max={float(t[-1])!r}", f"run.t_star_min={float(t[0])!r}",
+                                f"run.samples={t.size}"]).points[0]
     assert np.allclose(dsmc.series["t_star"], t, rtol=1e-9), "the DSMC grid must be the edmd one"
-    # 4. the gas: fourth moment with 150 tracers against 1, and tracer-tracer encounters
-    a_many = gas_fourth_moment(MANY_TRACERS, COMPENSATED_ALPHA_G, args.gas_replicas)
-    a_one = gas_fourth_moment(1, 0.99, args.gas_replicas)
-    L = theory.hydrodynamics.box_length(3025, PAPER.solid_fraction)
-    found, expected = _encounters(folder, L)
+    levels = {"FP Eq. (2.21)": theory.temperature_ratio(t, pm, 1.0),
+              "finite-Δ Maxwell": temperature_ratio_relaxation(t, pm, "maxwell", 1.0),
+              "finite-Δ Sonine": temperature_ratio_relaxation(t, pm, "sonine", 1.0)}
+    found, expected = _encounters(folder, theory.hydrodynamics.box_length(GAS, PAPER.solid_fraction))
+    return {"point": point, "results": prod, "pt": pt, "pm": pm, "paper_eps": theory.epsilon(paper),
+            "eps": (eps_m, eps_err), "dsmc": dsmc, "t": t, "levels": levels, "eq226": theory.msd_reduced(t, pm, 1.0),
+            "a4": gas_fourth_moment(point.tracers, point.alpha_g, gas_replicas, overrides=point.scene_overrides),
+            "encounters": (found, expected)}
+
+
+def rows_of(m):
+    pt, dsmc, t = m["pt"], m["dsmc"], m["t"]
     T, dT = pt.series["temperature_ratio"], pt.series["temperature_ratio_stderr"]
     msd, dmsd = pt.series["msd_reduced"], pt.series["msd_reduced_stderr"]
-    share = pt.scalars["momentum_share"]
-    ratio0 = 1.0
-    levels = {"FP Eq. (2.21)": theory.temperature_ratio(t, pm, ratio0),
-              "finite-Δ Maxwell": temperature_ratio_relaxation(t, pm, "maxwell", ratio0),
-              "finite-Δ Sonine": temperature_ratio_relaxation(t, pm, "sonine", ratio0)}
-    eq226 = theory.msd_reduced(t, pm, ratio0)
-    rows = [{"t_star": float(t[k]), "edmd_T_over_Tg": float(T[k]), "edmd_T_stderr": float(dT[k]),
-             "dsmc_T_over_Tg": float(dsmc.series["temperature_ratio"][k]),
+    return [{"alpha": m["point"].alpha, "t_star": float(t[k]), "edmd_T_over_Tg": float(T[k]),
+             "edmd_T_stderr": float(dT[k]), "dsmc_T_over_Tg": float(dsmc.series["temperature_ratio"][k]),
              "dsmc_T_stderr": float(dsmc.series["temperature_ratio_stderr"][k]),
              **{f"theory_{name.split()[0].replace('-', '_')}_{name.split()[-1]}": float(v[k])
-                for name, v in levels.items()},
+                for name, v in m["levels"].items()},
              "edmd_msd": float(msd[k]), "edmd_msd_stderr": float(dmsd[k]),
              "dsmc_msd": float(dsmc.series["msd_reduced"][k]), "dsmc_msd_stderr": float(dsmc.series["msd_reduced_stderr"][k]),
-             "msd_eq_2_26": float(eq226[k])} for k in range(t.size)]
-    write_rows(rows, out / "many_tracers.csv")
+             "msd_eq_2_26": float(m["eq226"][k])} for k in range(t.size)]
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.3))
-    band(a, t, T, dT, "C0", f"edmd, {pt.counters['trajectories']} trajectories (±1σ)")
-    a.errorbar(t, dsmc.series["temperature_ratio"], yerr=dsmc.series["temperature_ratio_stderr"], fmt="s", ms=3,
-               color="C1", capsize=2, label="DSMC, 10⁵ trajectories")
-    for (name, v), style in zip(levels.items(), (":", "--", "-")):
-        a.plot(t, v, style, color="k", lw=1, label=name)
-    a.set(xscale="log", xlabel="t*", ylabel="T/T_g", title="Fig. 8: tracer temperature, α = 0.9")
-    a.legend(fontsize=8)
-    b.axhline(1.0, color="k", lw=1, label="Eq. (2.26)")
-    band(b, t, msd / eq226, dmsd / eq226, "C0", "edmd (±1σ)")
-    b.errorbar(t, dsmc.series["msd_reduced"] / eq226, yerr=dsmc.series["msd_reduced_stderr"] / eq226, fmt="s", ms=3,
-               color="C1", capsize=2, label="DSMC")
-    b.set(xscale="log", xlabel="t*", ylabel="MSD / Eq. (2.26)", title="Fig. 7: mean-square displacement, α = 0.9")
-    b.legend(fontsize=8)
+
+def figure(measured, path):
+    fig, axes = plt.subplots(len(measured), 2, figsize=(11, 4.1 * len(measured)), squeeze=False)
+    for (a, b), m in zip(axes, measured):
+        pt, dsmc, t, alpha, eq226 = m["pt"], m["dsmc"], m["t"], m["point"].alpha, m["eq226"]
+        T, dT = pt.series["temperature_ratio"], pt.series["temperature_ratio_stderr"]
+        msd, dmsd = pt.series["msd_reduced"], pt.series["msd_reduced_stderr"]
+        band(a, t, T, dT, "C0", f"edmd, {pt.counters['trajectories']} trajectories (±1σ)")
+        a.errorbar(t, dsmc.series["temperature_ratio"], yerr=dsmc.series["temperature_ratio_stderr"], fmt="s", ms=3,
+                   color="C1", capsize=2, label="DSMC, 10⁵ trajectories")
+        for (name, v), style in zip(m["levels"].items(), (":", "--", "-")):
+            a.plot(t, v, style, color="k", lw=1, label=name)
+        a.set(xscale="log", xlabel="t*", ylabel="T/T_g", title=f"Fig. 8: tracer temperature, α = {alpha:g}")
+        a.legend(fontsize=8)
+        b.axhline(1.0, color="k", lw=1, label="Eq. (2.26)")
+        band(b, t, msd / eq226, dmsd / eq226, "C0", "edmd (±1σ)")
+        b.errorbar(t, dsmc.series["msd_reduced"] / eq226, yerr=dsmc.series["msd_reduced_stderr"] / eq226, fmt="s",
+                   ms=3, color="C1", capsize=2, label="DSMC")
+        b.set(xscale="log", xlabel="t*", ylabel="MSD / Eq. (2.26)",
+              title=f"Fig. 7: mean-square displacement, α = {alpha:g}")
+        b.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out / "many_tracers.png", dpi=130)
+    fig.savefig(path, dpi=130)
     plt.close(fig)
 
-    scal = pt.scalar("temperature_ratio_plateau")
-    dscal = dsmc.scalar("temperature_ratio_plateau")
-    T_share_out, = without_momentum_share(pt, "temperature", scal[0])
-    msd_share_out, = without_momentum_share(pt, "msd", msd[-1])
-    son = pt.theory["temperature_ratio_sonine"]
-    last = -1
-    c = pt.counters
-    lines = [
-        "# The run the paper called impractical: its MD with 10⁵ tracer trajectories",
+
+def section(m):
+    """The page's lines for one α."""
+    point, pt, dsmc, t, pm = m["point"], m["pt"], m["dsmc"], m["t"], m["pm"]
+    msd, dmsd = pt.series["msd_reduced"], pt.series["msd_reduced_stderr"]
+    scal, dscal = pt.scalar("temperature_ratio_plateau"), dsmc.scalar("temperature_ratio_plateau")
+    T_out, = without_momentum_share(pt, "temperature", scal[0])
+    msd_out, = without_momentum_share(pt, "msd", msd[-1])
+    son, c = pt.theory["temperature_ratio_sonine"], pt.counters
+    dm, ddm = dsmc.series["msd_reduced"][-1], dsmc.series["msd_reduced_stderr"][-1]
+    (eps_m, eps_err), paper_eps = m["eps"], m["paper_eps"]
+    found, expected = m["encounters"]
+    share = 100 * point.tracers / GAS
+    return [
+        f"## α = {point.alpha:g}: {c['replicas']} gases of {point.tracers} tracers",
         "",
-        f"Regenerate: `{command(NAME)}` (about an hour on 2 cores; finished "
-        "replicas are kept in `--runs`, so an interrupted study resumes).",
+        f"{c['trajectories']} trajectories, {c['collisions']:.3g} collisions in {c['wall_s'] / 3600:.2f} core-hours.",
         "",
-        "The paper's MD point (3025 hard disks at nσ² = 1.322×10⁻³, α_g = 0.99, tracer Δ = 0.02 and α = 0.9) "
-        f"with `edmd`: {c['replicas']} gases of {MANY_TRACERS} tracers each, {c['trajectories']} trajectories, "
-        f"{c['collisions']:.3g} collisions in {c['wall_s'] / 3600:.2f} core-hours.",
-        "",
-        "## What many tracers do to the gas",
-        "",
-        f"- **Cooling.** A tracer–gas collision at α = 0.9 dissipates about (1 − α²)/(1 − α_g²) ≈ 10 times what a "
-        f"gas–gas collision at α_g = 0.99 does. With 30 tracers (1 % of the disks) and α_g = 0.99 the measured ε is "
-        f"{plain_eps:.4f}, against {paper_eps:.4f} for the paper's gas ({100 * (plain_eps / paper_eps - 1):+.1f} %). "
-        f"So the tracers-per-gas lever changes the point unless the gas is compensated.",
-        f"- **Compensation.** With {MANY_TRACERS} tracers (5 %) the gas restitution is raised to α_g = "
-        f"{COMPENSATED_ALPHA_G} to bring the cooling back towards the paper's: measured ε = {eps_m:.5f} ± "
+        f"- **Compensation.** With {point.tracers} tracers ({share:.1f} % of the disks) the gas restitution is raised to "
+        f"α_g = {point.alpha_g} to bring the cooling back towards the paper's: measured ε = {eps_m:.5f} ± "
         f"{eps_err:.5f} ({100 * (eps_m / paper_eps - 1):+.2f} % from the paper's {paper_eps:.5f}). Every comparison "
-        "below is at the measured ε (theory and DSMC alike). The gas's own a₂ changes from 0.99's to this α_g's, "
-        "both below 10⁻³.",
-        f"- **Gas density.** The tracers collide with the N − K = {3025 - MANY_TRACERS} gas disks only, so their "
-        f"friction, ε, t* and κ are those of the gas density n(N − K)/N ({100 * MANY_TRACERS / 3025:.1f} % below the "
-        "box's).",
-        f"- **Velocity distribution.** The gas's reduced fourth moment at t* = 10 is {a_many[0]:.4f} ± {a_many[1]:.4f} "
-        f"with {MANY_TRACERS} tracers and {a_one[0]:.4f} ± {a_one[1]:.4f} with one ({args.gas_replicas} replicas "
-        "each); a Gaussian has 1.",
-        f"- **Tracer–tracer encounters.** Tracers pass through each other, as in the md engine. In the recorded "
-        f"frames {found:.0f} tracer pairs were closer than σ, against {expected:.1f} for uniformly placed tracers.",
-        f"- **Momentum share.** The gas takes up the tracers' momentum, so the total is zero; each tracer's "
-        f"⟨Mv²⟩/d is then lowered by its share M/M_tot = {share:.4f} of the mass (exact in equilibrium).",
-        "",
-        "## Against DSMC and the three theory levels",
+        "below is at the measured ε (theory and DSMC alike).",
+        f"- **Gas density.** The tracers collide with the N − K = {GAS - point.tracers} gas disks only, so their "
+        f"friction, ε, t* and κ are those of the gas density n(N − K)/N ({share:.1f} % below the box's).",
+        f"- **Velocity distribution.** The gas's reduced fourth moment at t* = 10 is {m['a4'][0]:.4f} ± "
+        f"{m['a4'][1]:.4f}, {_sigma(*m['a4'], 1.0):+.1f}σ from a Gaussian's 1, against the one-tracer gas above "
+        "(the DSMC's gas is the HCS of the measured ε, without such a distortion).",
+        f"- **Tracer–tracer encounters.** In the recorded frames {found:.0f} tracer pairs were closer than σ, against "
+        f"{expected:.1f} for uniformly placed tracers.",
+        f"- **Momentum share.** M/M_tot = {pt.scalars['momentum_share']:.4f}.",
         "",
         f"DSMC runs at the measured ε (Δ rescaled by `theory.at_epsilon`, Δ = {pm.mass_ratio:.5f}), 10⁵ trajectories.",
         "",
         "| quantity | edmd | edmd ÷ (1 − M/M_tot)ᵏ | DSMC | finite-Δ Sonine | FP |",
         "|---|---|---|---|---|---|",
-        f"| T∞/T_g (plateau, t* ≥ t*max/2) | {scal[0]:.4f} ± {scal[1]:.4f} | {T_share_out:.4f} | "
+        f"| T∞/T_g (plateau, t* ≥ t*max/2) | {scal[0]:.4f} ± {scal[1]:.4f} | {T_out:.4f} | "
         f"{dscal[0]:.4f} ± {dscal[1]:.4f} | {son:.4f} | {pt.theory['temperature_ratio_fp']:.4f} |",
-        f"| MSD(t* = {t[last]:.2f}) | {msd[last]:.3f} ± {dmsd[last]:.3f} | {msd_share_out:.3f} | "
-        f"{dsmc.series['msd_reduced'][last]:.3f} ± "
-        f"{dsmc.series['msd_reduced_stderr'][last]:.3f} | | Eq. (2.26) {eq226[last]:.3f} |",
+        f"| MSD(t* = {t[-1]:.2f}) | {msd[-1]:.3f} ± {dmsd[-1]:.3f} | {msd_out:.3f} | {dm:.3f} ± {ddm:.3f} | | "
+        f"Eq. (2.26) {m['eq226'][-1]:.3f} |",
         "",
-        f"Deviations: T∞/T_g edmd − DSMC = {(scal[0] - dscal[0]) / math.hypot(scal[1], dscal[1]):+.1f}σ "
-        f"(with the momentum share: {(T_share_out - dscal[0]) / math.hypot(scal[1], dscal[1]):+.1f}σ), "
-        f"edmd − finite-Δ Sonine = {(scal[0] - son) / scal[1]:+.1f}σ; "
-        f"MSD edmd − DSMC = {(msd[last] - dsmc.series['msd_reduced'][last]) / math.hypot(dmsd[last], dsmc.series['msd_reduced_stderr'][last]):+.1f}σ "
-        f"(with the momentum share: {(msd_share_out - dsmc.series['msd_reduced'][last]) / math.hypot(dmsd[last], dsmc.series['msd_reduced_stderr'][last]):+.1f}σ). "
-        "k = 1 for the temperature and 2 for the MSD: with zero total momentum a tracer moves 1 − M/M_tot times its "
-        "coordinate relative to the rest of the system, whose motion is that of an unbounded gas.",
+        f"Deviations: T∞/T_g edmd − DSMC = {_sigma(scal[0], scal[1], dscal[0], dscal[1]):+.1f}σ (with the momentum "
+        f"share: {_sigma(T_out, scal[1], dscal[0], dscal[1]):+.1f}σ), edmd ÷ (1 − M/M_tot) − finite-Δ Sonine = "
+        f"{_sigma(T_out, scal[1], son):+.1f}σ; MSD edmd − DSMC = {_sigma(msd[-1], dmsd[-1], dm, ddm):+.1f}σ (with the "
+        f"momentum share: {_sigma(msd_out, dmsd[-1], dm, ddm):+.1f}σ). The relative errors: ±{100 * scal[1] / scal[0]:.2f} % "
+        f"on T∞/T_g and ±{100 * dmsd[-1] / msd[-1]:.2f} % on the MSD. The DSMC lies "
+        f"{100 * (dm / m['eq226'][-1] - 1):.1f} % above Eq. (2.26) ({_sigma(dm, ddm, m['eq226'][-1]):+.1f}σ): the O(Δ) "
+        "correction to the Fokker–Planck limit.",
         "",
+    ]
+
+
+def _msd_deviations(m):
+    """(as measured, divided by (1 − M/M_tot)²) MSD deviations from the DSMC at the last time, in σ."""
+    pt, dsmc = m["pt"], m["dsmc"]
+    msd, dmsd = pt.series["msd_reduced"][-1], pt.series["msd_reduced_stderr"][-1]
+    dm, ddm = dsmc.series["msd_reduced"][-1], dsmc.series["msd_reduced_stderr"][-1]
+    out, = without_momentum_share(pt, "msd", msd)
+    return _sigma(msd, dmsd, dm, ddm), _sigma(out, dmsd, dm, ddm)
+
+
+def msd_share_finding(measured):
+    """What the two α say about the k = 2 momentum-share correction of the MSD."""
+    devs = [(m["point"].alpha, *_msd_deviations(m)) for m in measured]
+    raw = ", ".join(f"{r:+.1f}σ at α = {a:g}" for a, r, _ in devs)
+    out = ", ".join(f"{o:+.1f}σ" for _, _, o in devs)
+    verdict = ("so at these times the MSD is not lowered by (1 − M/M_tot)²: the k = 2 correction is contradicted "
+               "by both α, and the MSD is compared as measured" if all(abs(r) < 2 < o for _, r, o in devs) else
+               "so the data do not single out one of the two")
+    return (f"**The momentum share and the MSD.** As measured, the MSD at the last time agrees with the DSMC "
+            f"({raw}); divided by (1 − M/M_tot)² it lies {out} above, {verdict}.")
+
+
+def run(args):
+    runs, out = prepare(args)
+    measured = [measure(point, runs, args.gas_replicas) for point in POINTS]
+    # what many tracers do to the cooling: 1 % of the disks at α = 0.9, uncompensated
+    plain = _edmd(runs / "many_tracers_plain_k30",
+                  ["system.alpha=0.9", "edmd.tracers=30", "edmd.replicas=4", "run.seed=3", f"edmd.cell_particles={CELLS}"])
+    plain_eps = plain.points[0].scalar("epsilon_measured")[0]
+    a_one = gas_fourth_moment(1, 0.99, args.gas_replicas)
+    write_rows([row for m in measured for row in rows_of(m)], out / "many_tracers.csv")
+    figure(measured, out / "many_tracers.png")
+    paper_eps = theory.epsilon(PAPER)
+    cores = sum(m["pt"].counters["wall_s"] for m in measured) / 3600
+    lines = [
+        "# The run the paper called impractical: its MD with 10⁵ tracer trajectories",
+        "",
+        f"Regenerate: `{command(NAME)}` ({cores:.1f} core-hours of edmd; finished replicas are kept in `--runs`, so an "
+        "interrupted study resumes).",
+        "",
+        "The paper's MD point (3025 hard disks at nσ² = 1.322×10⁻³, α_g = 0.99, tracer Δ = 0.02) at both of its α "
+        "with `edmd`, about 10⁵ trajectories each, by putting many tracers in each gas.",
+        "",
+        "## What many tracers do to the gas",
+        "",
+        f"- **Cooling.** A tracer–gas collision at α = 0.9 dissipates about (1 − α²)/(1 − α_g²) ≈ 10 times what a "
+        f"gas–gas collision at α_g = 0.99 does, and at α = 0.8 about 18 times. With 30 tracers (1 % of the disks) at "
+        f"α = 0.9 and α_g = 0.99 the measured ε is {plain_eps:.4f}, against {paper_eps:.4f} for the paper's gas "
+        f"({100 * (plain_eps / paper_eps - 1):+.1f} %). So the tracers-per-gas lever changes the point unless the "
+        "gas is compensated: each α below raises α_g. At α = 0.8, 150 tracers would need α_g > 1, so that run has "
+        "75 tracers per gas and twice the gases; the fit of the cooling in the module "
+        "(`granbrown/studies/many_tracers.py`) chose its α_g.",
+        f"- **Velocity distribution.** With one tracer and α_g = 0.99 the gas's reduced fourth moment at t* = 10 is "
+        f"{a_one[0]:.4f} ± {a_one[1]:.4f} ({args.gas_replicas} gases); each α below gives its own.",
+        "- **Tracer–tracer encounters.** Tracers pass through each other, as in the md engine; the encounters "
+        "counted below match a uniform placement.",
+        "- **Momentum share.** The gas takes up the tracers' momentum, so the total is zero; each tracer's "
+        "⟨Mv²⟩/d is then lowered by its share M/M_tot of the mass (exact in equilibrium: k = 1 for the "
+        "temperature). For the MSD the engine's correction takes k = 2 (a tracer moves 1 − M/M_tot times its "
+        "coordinate relative to the rest of the system, if that motion were the unbounded gas's); the "
+        "measurements below test it.",
+        "",
+        *[line for m in measured for line in section(m)],
         "## What the comparison shows",
         "",
-        f"The fluctuations that stopped the paper's quantitative comparison are gone: ±{100 * scal[1] / scal[0]:.2f} % "
-        f"on T∞/T_g and ±{100 * dmsd[last] / msd[last]:.2f} % on the MSD. Exact hard disks at the paper's density then "
-        "agree with the Boltzmann–Lorentz DSMC and with the finite-Δ Sonine theory once the exact finite-gas "
-        "momentum share is divided out (deviations above). The MSD resolves the O(Δ) correction to the "
-        f"Fokker–Planck limit: edmd and DSMC lie {100 * (dsmc.series['msd_reduced'][last] / eq226[last] - 1):.1f} % above "
-        f"Eq. (2.26) ({(dsmc.series['msd_reduced'][last] - eq226[last]) / dsmc.series['msd_reduced_stderr'][last]:+.1f}σ "
-        "for the DSMC). Correlated collisions at this density shift T∞/T_g by a predicted "
-        f"{100 * backflow_estimate(PAPER, PAPER.solid_fraction)[1]:+.2f} % (the law of beyond_boltzmann.md), below the "
-        "error.",
+        "The fluctuations that stopped the paper's quantitative comparison are gone (the relative errors above, "
+        "against a few per cent from 501 runs). Exact hard disks at the paper's density then agree with the "
+        "Boltzmann–Lorentz DSMC and with the finite-Δ Sonine theory once the exact finite-gas momentum share is "
+        "divided out (the deviations above). Correlated collisions at this density shift T∞/T_g by a predicted "
+        f"{100 * backflow_estimate(PAPER, PAPER.solid_fraction)[1]:+.2f} % at α = 0.9 (the law of "
+        "beyond_boltzmann.md).",
+        "",
+        msd_share_finding(measured),
         "",
         "![Figs. 7 and 8 at 10⁵ trajectories](many_tracers.png)",
         "",
-        "Data: [many_tracers.csv](many_tracers.csv).",
+        "Data: [many_tracers.csv](many_tracers.csv) (one block of rows per α).",
     ]
     write_page(out / "many_tracers.md", lines)
     print("\n".join(lines))

@@ -30,7 +30,7 @@ from ..report.markdown import SERIES_THEORY, point_parameters, result_notes
 from ..report.paper_figures import PAPER_FIGURES, time_in_mean_free_times
 from ..results import json_safe
 from .common import command, prepare, write_page
-from .many_tracers import COMPENSATED_ALPHA_G, MANY_REPLICAS, MANY_TRACERS
+from .many_tracers import point_for
 
 NAME = "paper"
 DEFAULT_RUNS = "runs/paper"
@@ -488,11 +488,12 @@ def beyond_section(out, fig7, fig8, small):
                         "nor in docs/ (its page, docs/many_tracers.md, names the command that makes it).", "",
                         "**Not run yet:** Figs. 7 and 8 at 10⁵ trajectories, for α = 0.9 and for α = 0.8."], []
     groups = read_many_tracers(path)
+    points = [point_for(alpha) for alpha in sorted(groups, reverse=True)]
+    runs = "; ".join(f"α = {pt.alpha:g}: {pt.replicas} gases of {pt.tracers} tracers, {pt.trajectories} trajectories, "
+                     f"α_g = {pt.alpha_g:g}" for pt in points if pt is not None)
     lines += [f"The same point as Figs. 7 and 8 by edmd with 10⁵ tracer trajectories: the many-tracers study "
-              f"([many_tracers.md](many_tracers.md): {MANY_REPLICAS} gases of {MANY_TRACERS} tracers each, "
-              f"{MANY_REPLICAS * MANY_TRACERS} trajectories, the gas restitution raised to α_g = "
-              f"{COMPENSATED_ALPHA_G:g} to compensate for the tracers' extra cooling; its table "
-              f"[{path.name}]({path.name})). Each comparison is at the ε that run "
+              f"([many_tracers.md](many_tracers.md); {runs}: the gas restitution raised to compensate for the "
+              f"tracers' extra cooling; its table [{path.name}]({path.name})). Each comparison is at the ε that run "
               "measured (the theory's curves below are drawn there); the edmd values are as measured, without "
               "dividing out the finite-gas momentum share that many_tracers.md discusses.", ""]
     pngs = []
@@ -514,9 +515,7 @@ def beyond_section(out, fig7, fig8, small):
         lines += [""] + _beyond_errors(cols, alpha, fig7, fig8, small) + [""]
     if not any(math.isclose(a, 0.8) for a in groups):
         lines += ["**Not run yet:** α = 0.8 at 10⁵ trajectories (no α = 0.8 rows in "
-                  f"{path.name}). With 150 tracers per gas the gas cools faster at α = 0.8 than at 0.9, so the run "
-                  "needs its own compensation of the gas's cooling, or fewer tracers per gas, as many_tracers.md "
-                  "worked out.", ""]
+                  f"{path.name}: `{command('many-tracers')}` makes them).", ""]
     return lines, pngs
 
 
