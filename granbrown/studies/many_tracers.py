@@ -70,7 +70,7 @@ PRODUCTION = POINTS[0].folder
 
 
 def point_for(alpha):
-    """The study's point at this α (KeyError-like GranbrownError-free lookup: None if absent)."""
+    """The study's point at this α, or None if it has none."""
     return next((pt for pt in POINTS if math.isclose(pt.alpha, alpha)), None)
 
 
