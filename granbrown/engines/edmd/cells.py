@@ -137,6 +137,7 @@ def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf
     pairs that approach; the second solves for the few with a positive one. (Unsigned indices:
     numba then emits no negative-index wraparound per access.)"""
     c, n = np.uint64(c), np.uint64(n)
+    kept = 0
     for s in range(n):
         age = t - F[c, 4, s]
         dx = F[c, 0, s] + F[c, 2, s] * age + shx - xi
@@ -147,8 +148,12 @@ def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf
         sig = F[c, 5, s] + ri
         gap = dx * dx + dy * dy - sig * sig
         disc = b * b - (dvx * dvx + dvy * dvy) * gap
-        buf[s] = disc if b < 0.0 else -1.0          # i's own slot: b = 0 exactly
+        keep = (b < 0.0) & (disc > 0.0)             # i's own slot: b = 0 exactly
+        buf[s] = disc if keep else -1.0
+        kept += 1 if keep else 0
     hit = -1
+    if kept == 0:
+        return best, hit
     for s in range(n):
         if buf[s] > 0.0:
             age = t - F[c, 4, s]
