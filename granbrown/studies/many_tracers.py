@@ -25,9 +25,6 @@ from ..theory.hydrodynamics import backflow_estimate
 from .common import band, command, edmd_replica_files, gas_fourth_moment, plt, prepare, write_page
 
 NAME = "many-tracers"
-GAS = 3025
-
-
 @dataclass(frozen=True)
 class ManyTracers:
     """One α of the study: K tracers per gas, the gas restitution that compensates their cooling,
@@ -151,8 +148,9 @@ def measure(point, runs, gas_replicas):
     levels = {"FP Eq. (2.21)": theory.temperature_ratio(t, pm, 1.0),
               "finite-Δ Maxwell": temperature_ratio_relaxation(t, pm, "maxwell", 1.0),
               "finite-Δ Sonine": temperature_ratio_relaxation(t, pm, "sonine", 1.0)}
-    found, expected = _encounters(folder, theory.hydrodynamics.box_length(GAS, PAPER.solid_fraction))
-    return {"point": point, "results": prod, "pt": pt, "pm": pm, "paper_eps": theory.epsilon(paper),
+    gas = prod.scene["edmd"]["gas_particles"]
+    found, expected = _encounters(folder, theory.hydrodynamics.box_length(gas, PAPER.solid_fraction))
+    return {"point": point, "gas": gas, "pt": pt, "pm": pm, "paper_eps": theory.epsilon(paper),
             "eps": (eps_m, eps_err), "dsmc": dsmc, "t": t, "levels": levels, "eq226": theory.msd_reduced(t, pm, 1.0),
             "a4": gas_fourth_moment(point.tracers, point.alpha_g, gas_replicas, overrides=point.scene_overrides),
             "encounters": (found, expected)}
@@ -204,11 +202,13 @@ def section(m):
     scal, dscal = pt.scalar("temperature_ratio_plateau"), dsmc.scalar("temperature_ratio_plateau")
     T_out, = without_momentum_share(pt, "temperature", scal[0])
     msd_out, = without_momentum_share(pt, "msd", msd[-1])
+    msd_raw_dev, msd_out_dev = _msd_deviations(m)
     son, c = pt.theory["temperature_ratio_sonine"], pt.counters
     dm, ddm = dsmc.series["msd_reduced"][-1], dsmc.series["msd_reduced_stderr"][-1]
     (eps_m, eps_err), paper_eps = m["eps"], m["paper_eps"]
     found, expected = m["encounters"]
-    share = 100 * point.tracers / GAS
+    gas = m["gas"]
+    share = 100 * point.tracers / gas
     return [
         f"## α = {point.alpha:g}: {c['replicas']} gases of {point.tracers} tracers",
         "",
@@ -218,7 +218,7 @@ def section(m):
         f"α_g = {point.alpha_g} to bring the cooling back towards the paper's: measured ε = {eps_m:.5f} ± "
         f"{eps_err:.5f} ({100 * (eps_m / paper_eps - 1):+.2f} % from the paper's {paper_eps:.5f}). Every comparison "
         "below is at the measured ε (theory and DSMC alike).",
-        f"- **Gas density.** The tracers collide with the N − K = {GAS - point.tracers} gas disks only, so their "
+        f"- **Gas density.** The tracers collide with the N − K = {gas - point.tracers} gas disks only, so their "
         f"friction, ε, t* and κ are those of the gas density n(N − K)/N ({share:.1f} % below the box's).",
         f"- **Velocity distribution.** The gas's reduced fourth moment at t* = 10 is {m['a4'][0]:.4f} ± "
         f"{m['a4'][1]:.4f}, {_sigma(*m['a4'], 1.0):+.1f}σ from a Gaussian's 1, against the one-tracer gas above "
@@ -238,8 +238,8 @@ def section(m):
         "",
         f"Deviations: T∞/T_g edmd − DSMC = {_sigma(scal[0], scal[1], dscal[0], dscal[1]):+.1f}σ (with the momentum "
         f"share: {_sigma(T_out, scal[1], dscal[0], dscal[1]):+.1f}σ), edmd ÷ (1 − M/M_tot) − finite-Δ Sonine = "
-        f"{_sigma(T_out, scal[1], son):+.1f}σ; MSD edmd − DSMC = {_sigma(msd[-1], dmsd[-1], dm, ddm):+.1f}σ (with the "
-        f"momentum share: {_sigma(msd_out, dmsd[-1], dm, ddm):+.1f}σ). The relative errors: ±{100 * scal[1] / scal[0]:.2f} % "
+        f"{_sigma(T_out, scal[1], son):+.1f}σ; MSD edmd − DSMC = {msd_raw_dev:+.1f}σ (with the "
+        f"momentum share: {msd_out_dev:+.1f}σ). The relative errors: ±{100 * scal[1] / scal[0]:.2f} % "
         f"on T∞/T_g and ±{100 * dmsd[-1] / msd[-1]:.2f} % on the MSD. The DSMC lies "
         f"{100 * (dm / m['eq226'][-1] - 1):.1f} % above Eq. (2.26) ({_sigma(dm, ddm, m['eq226'][-1]):+.1f}σ): the O(Δ) "
         "correction to the Fokker–Planck limit.",

@@ -58,11 +58,6 @@ def set_key(heap, hk, where, i, t):
 
 
 @event_kernel()
-def key_of(hk, where, i):
-    return hk[where[i]]
-
-
-@event_kernel()
 def heapify(heap, hk, where):
     """Restore heap order over all positions (O(N))."""
     for k in range((heap.shape[0] - 2) // 4, -1, -1):

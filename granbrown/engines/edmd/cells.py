@@ -134,7 +134,8 @@ def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf
     """Earliest contact time (from t) with the n particles of cell c, images shifted by
     (shx, shy), in d = 2; the slot, or −1 if none before `best`. Two passes: the first, over
     contiguous fields and without a branch (so it vectorises), keeps the discriminant of the
-    pairs that approach; the second solves for the few with a positive one. (Unsigned indices:
+    pairs that approach, and counts those with a positive one; the second, run only if there
+    are any, solves for them. (Unsigned indices:
     numba then emits no negative-index wraparound per access.)"""
     c, n = np.uint64(c), np.uint64(n)
     kept = 0
