@@ -6,6 +6,10 @@
 """
 __version__ = "0.1.0"
 
+from . import numba_cache  # noqa: E402
+
+numba_cache.refresh()
+
 from .api import load_scene, run_scene  # noqa: E402
 from .results import Results  # noqa: E402
 

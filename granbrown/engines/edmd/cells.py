@@ -19,6 +19,11 @@ from .jit import event_kernel
 from .layout import CELL, DIAM, IMG, SLOT, TRACER, TU, V, X, slot_fields
 
 INF = np.inf
+#: a scan reads a cell's slots in multiples of PAD (the empty ones hold a NaN position): the
+#: loop's trip count is then a multiple of the vector width, and a dense gas's cells of 2 or 3
+#: disks run one vector iteration instead of the scalar remainder (1.16–1.56× collisions/s, 3
+#: alternating runs at φ = 0.1, 0.01, 0.00104; 8 was slower than 4 at φ = 0.1)
+PAD = 4
 
 
 def neighbour_tables(m, d, L):
@@ -44,14 +49,17 @@ def layer_table(offsets, d):
 
 
 def new_cells(cells, d, capacity):
-    """Empty slots (F, count) and a scratch row for the scans. A scan reads only the first
-    count[c] slots of a cell; the rest start as NaN and keep whatever last left them."""
+    """Empty slots (F, count) and a scratch row for the scans, the capacity rounded up to a
+    multiple of PAD. A slot past a cell's count holds a NaN position (fill, remove), so a scan
+    can read a cell's first count[c] slots rounded up to PAD: a NaN fails every test."""
+    capacity = -(-capacity // PAD) * PAD
     return np.full((cells, slot_fields(d), capacity), np.nan), np.zeros(cells, np.int64), np.zeros(capacity)
 
 
 def grown(F, capacity):
     """The same slots with room for `capacity` particles per cell (contents kept), and a new
     scratch row."""
+    capacity = -(-capacity // PAD) * PAD
     F2 = np.full((F.shape[0], F.shape[1], capacity), np.nan)
     F2[:, :, :F.shape[2]] = F
     return F2, np.zeros(capacity)
@@ -105,6 +113,7 @@ def remove(I, F, count, i, m, d):
         for f in range(F.shape[1]):
             F[c, f, s] = F[c, f, last]
         I[int(F[c, 2 * d + 2, s]), SLOT] = s
+    F[c, 0, last] = np.nan
     count[c] = last
     I[i, SLOT] = -1
 
@@ -122,6 +131,7 @@ def fill(P, I, F, count, L, w, m, d):
     if most > F.shape[2]:
         return most
     count[:] = 0
+    F[:, 0, :] = np.nan
     for i in range(n):
         append(P, I, F, count, i, d, m)
     return 0
@@ -132,12 +142,12 @@ def fill(P, I, F, count, L, w, m, d):
 @event_kernel(inline="always")
 def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf):
     """Earliest contact time (from t) with the n particles of cell c, images shifted by
-    (shx, shy), in d = 2; the slot, or −1 if none before `best`. Two passes: the first, over
-    contiguous fields and without a branch (so it vectorises), keeps the discriminant of the
-    pairs that approach, and counts those with a positive one; the second, run only if there
-    are any, solves for them. (Unsigned indices:
+    (shx, shy), in d = 2; the slot, or −1 if none before `best`. Two passes over the first n
+    slots rounded up to PAD: the first, over contiguous fields and without a branch (so it
+    vectorises), keeps the discriminant of the pairs that approach, and counts those with a
+    positive one; the second, run only if there are any, solves for them. (Unsigned indices:
     numba then emits no negative-index wraparound per access.)"""
-    c, n = np.uint64(c), np.uint64(n)
+    c, n = np.uint64(c), (np.uint64(n) + np.uint64(PAD - 1)) // np.uint64(PAD) * np.uint64(PAD)
     kept = 0
     for s in range(n):
         age = t - F[c, 4, s]

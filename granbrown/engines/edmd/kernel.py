@@ -1,7 +1,7 @@
 """Exact event-driven MD of smooth inelastic hard disks (d = 2) and spheres (d = 3), in numba.
 
 One pending event per particle: its earliest collision (partner, and the partner's collision
-count when it was predicted) and its next cell crossing; the calendar (calendar.py, a binary
+count when it was predicted) and its next cell crossing; the calendar (calendar.py, a 4-ary
 heap) holds the earlier of the two. Free flight is lazy (a particle carries the time of its
 last update). A collision whose partner has collided since it was predicted is stale: its owner
 is rescanned. A crossing keeps the pending collision and scans only the layer of cells that
