@@ -65,10 +65,25 @@ def tracer_gas_density(p, options):
     return number_density(p.solid_fraction, p.dimension) * (n - k) / n
 
 
-#: with zero total momentum a tracer moves (1 − s) times its coordinate relative to the rest of a
-#: finite gas (s = M/M_tot, the results' momentum_share), which moves as an unbounded gas: its
-#: temperature carries (1 − s) (exact in equilibrium), its MSD and D* (1 − s)² (docs/beyond_boltzmann.md)
-MOMENTUM_SHARE_POWER = {"temperature": 1, "msd": 2, "diffusion": 2}
+#: what the finite gas's zero total momentum does to each quantity of a tracer with mass share
+#: s = M/M_tot (the results' momentum_share), K tracers per gas (docs/beyond_boltzmann.md):
+#: the temperature carries (1 − s), exact in equilibrium for any K; the MSD and D* carry
+#: (1 − s)² + (K − 1)s², since the gas's centre of mass drifts against the sum of all K tracers'
+#: displacements, each of which is an unbounded gas's relative to the gas (overdamped limit)
+QUANTITIES_WITH_SHARE = ("temperature", "msd", "diffusion")
+
+
+def share_factor(quantity, share, tracers=1):
+    """The factor zero total momentum puts on `quantity` of each of `tracers` tracers of mass share
+    `share` in one gas (1 for share 0)."""
+    if quantity not in QUANTITIES_WITH_SHARE:
+        raise ValueError(f"quantity must be one of {QUANTITIES_WITH_SHARE}; got {quantity!r}")
+    if not 0.0 <= share < 1.0 or tracers < 1 or tracers * share > 1.0 + 1e-12:
+        raise ValueError(f"need 0 <= share < 1, tracers >= 1 and tracers*share <= 1; got share = {share}, "
+                         f"tracers = {tracers}")
+    if quantity == "temperature":
+        return 1.0 - share
+    return (1.0 - share) ** 2 + (tracers - 1) * share ** 2
 
 
 def momentum_share(p, options):
@@ -88,8 +103,9 @@ def plan_finite_gas_momentum(pp, p, options):
 def without_momentum_share(point, quantity, *values):
     """values (of `quantity`: temperature, msd or diffusion) with the point's finite-gas momentum
     share divided out; unchanged for a point that reports none."""
-    share = point.scalars.get("momentum_share", 0.0)
-    return tuple(v / (1 - share) ** MOMENTUM_SHARE_POWER[quantity] for v in values)
+    counters = getattr(point, "counters", None) or {}
+    factor = share_factor(quantity, point.scalars.get("momentum_share", 0.0), counters.get("tracers_per_gas", 1))
+    return tuple(v / factor for v in values)
 
 
 def replica_seed(scene_seed, point, replica):

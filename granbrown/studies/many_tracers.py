@@ -229,7 +229,7 @@ def section(m):
         "",
         f"DSMC runs at the measured ε (Δ rescaled by `theory.at_epsilon`, Δ = {pm.mass_ratio:.5f}), 10⁵ trajectories.",
         "",
-        "| quantity | edmd | edmd ÷ (1 − M/M_tot)ᵏ | DSMC | finite-Δ Sonine | FP |",
+        "| quantity | edmd | edmd ÷ momentum-share factor | DSMC | finite-Δ Sonine | FP |",
         "|---|---|---|---|---|---|",
         f"| T∞/T_g (plateau, t* ≥ t*max/2) | {scal[0]:.4f} ± {scal[1]:.4f} | {T_out:.4f} | "
         f"{dscal[0]:.4f} ± {dscal[1]:.4f} | {son:.4f} | {pt.theory['temperature_ratio_fp']:.4f} |",
@@ -248,7 +248,7 @@ def section(m):
 
 
 def _msd_deviations(m):
-    """(as measured, divided by (1 − M/M_tot)²) MSD deviations from the DSMC at the last time, in σ."""
+    """(as measured, divided by the momentum-share factor) MSD deviations from the DSMC at the last time, in σ."""
     pt, dsmc = m["pt"], m["dsmc"]
     msd, dmsd = pt.series["msd_reduced"][-1], pt.series["msd_reduced_stderr"][-1]
     dm, ddm = dsmc.series["msd_reduced"][-1], dsmc.series["msd_reduced_stderr"][-1]
@@ -257,15 +257,16 @@ def _msd_deviations(m):
 
 
 def msd_share_finding(measured):
-    """What the two α say about the k = 2 momentum-share correction of the MSD."""
+    """What the two α say about the momentum-share correction of the MSD, (1 − s)² + (K − 1)s²."""
     devs = [(m["point"].alpha, *_msd_deviations(m)) for m in measured]
     raw = ", ".join(f"{r:+.1f}σ at α = {a:g}" for a, r, _ in devs)
     out = ", ".join(f"{o:+.1f}σ" for _, _, o in devs)
-    verdict = ("so at these times the MSD is not lowered by (1 − M/M_tot)²: the k = 2 correction is contradicted "
+    verdict = ("so at these times the MSD is not lowered by that factor: the correction is contradicted "
                "by both α, and the MSD is compared as measured" if all(abs(r) < 2 < o for _, r, o in devs) else
                "so the data do not single out one of the two")
     return (f"**The momentum share and the MSD.** As measured, the MSD at the last time agrees with the DSMC "
-            f"({raw}); divided by (1 − M/M_tot)² it lies {out} above, {verdict}.")
+            f"({raw}); divided by the factor (1 − s)² + (K − 1)s² (s = M/M_tot, K tracers per gas) it lies {out} above, "
+            f"{verdict}.")
 
 
 def run(args):
@@ -304,9 +305,10 @@ def run(args):
         "counted below match a uniform placement.",
         "- **Momentum share.** The gas takes up the tracers' momentum, so the total is zero; each tracer's "
         "⟨Mv²⟩/d is then lowered by its share M/M_tot of the mass (exact in equilibrium: k = 1 for the "
-        "temperature). For the MSD the engine's correction takes k = 2 (a tracer moves 1 − M/M_tot times its "
-        "coordinate relative to the rest of the system, if that motion were the unbounded gas's); the "
-        "measurements below test it.",
+        "temperature). For the MSD the engine divides by (1 − s)² + (K − 1)s², s = M/M_tot and K tracers per "
+        "gas: the gas's centre of mass drifts against the sum of the K tracers' displacements, each an "
+        "unbounded gas's relative to the gas (overdamped limit; (1 − s)² for one tracer). The measurements "
+        "below test it.",
         "",
         *[line for m in measured for line in section(m)],
         "## What the comparison shows",
