@@ -8,6 +8,10 @@ cell (cells are at least one contact distance wide, so every partner within reac
 out because b = 0. A grid of 1 or 2 cells per side works the same way: a neighbour that is the
 cell itself, or the same neighbour on both sides, is scanned once per image, each with its
 own shift, and the crossings keep the images current over any flight.
+
+After a collision both partners need a full scan, and their 3 × 3 neighbourhoods overlap (the
+same 9 cells when they share a cell): scan_pair reads the union once, testing both against
+each slot of a cell in both neighbourhoods.
 """
 import math
 
@@ -262,6 +266,123 @@ def scan(P, I, F, count, nbr, shift, layer, buf, c0, code, i, t, L, d):
         if s >= 0:
             partner = int(F[c, 2 * d + 2, s])
     return t + best, partner
+
+
+@event_kernel(inline="always")
+def _solve_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer):
+    """The second pass of _scan_cell2 without its buffer: the discriminants computed again."""
+    hit = -1
+    for s in range(n):
+        age = t - F[c, 4, s]
+        dx = F[c, 0, s] + F[c, 2, s] * age + shx - xi
+        dy = F[c, 1, s] + F[c, 3, s] * age + shy - yi
+        dvx = F[c, 2, s] - vxi
+        dvy = F[c, 3, s] - vyi
+        b = dx * dvx + dy * dvy
+        sig = F[c, 5, s] + ri
+        gap = dx * dx + dy * dy - sig * sig
+        disc = b * b - (dvx * dvx + dvy * dvy) * gap
+        if b < 0.0 and disc > 0.0:
+            dt = max(gap / (math.sqrt(disc) - b), 0.0)
+            if dt < best:
+                if tracer and I[int(F[c, 6, s]), TRACER]:
+                    continue
+                best, hit = dt, np.int64(s)
+    return best, hit
+
+
+@event_kernel(inline="always")
+def _scan_cell2_pair(F, I, c, n, shx, shy, a, b_, t, best_a, best_b):
+    """_scan_cell2 for two particles at once (a, b_: (x, y, vx, vy, r, tracer) each): the slots
+    are read once for both. Returns (best, slot) for each."""
+    c, n = np.uint64(c), (np.uint64(n) + np.uint64(PAD - 1)) // np.uint64(PAD) * np.uint64(PAD)
+    kept_a = 0
+    kept_b = 0
+    for s in range(n):
+        age = t - F[c, 4, s]
+        px = F[c, 0, s] + F[c, 2, s] * age + shx
+        py = F[c, 1, s] + F[c, 3, s] * age + shy
+        vx, vy, r = F[c, 2, s], F[c, 3, s], F[c, 5, s]
+        dx, dy, dvx, dvy = px - a[0], py - a[1], vx - a[2], vy - a[3]
+        b = dx * dvx + dy * dvy
+        sig = r + a[4]
+        disc = b * b - (dvx * dvx + dvy * dvy) * (dx * dx + dy * dy - sig * sig)
+        kept_a += 1 if (b < 0.0) & (disc > 0.0) else 0
+        dx, dy, dvx, dvy = px - b_[0], py - b_[1], vx - b_[2], vy - b_[3]
+        b = dx * dvx + dy * dvy
+        sig = r + b_[4]
+        disc = b * b - (dvx * dvx + dvy * dvy) * (dx * dx + dy * dy - sig * sig)
+        kept_b += 1 if (b < 0.0) & (disc > 0.0) else 0
+    hit_a = hit_b = -1
+    if kept_a:
+        best_a, hit_a = _solve_cell2(F, I, c, n, shx, shy, a[0], a[1], a[2], a[3], a[4], t, best_a, a[5])
+    if kept_b:
+        best_b, hit_b = _solve_cell2(F, I, c, n, shx, shy, b_[0], b_[1], b_[2], b_[3], b_[4], t, best_b, b_[5])
+    return best_a, hit_a, best_b, hit_b
+
+
+@event_kernel(inline="always")
+def wrapped(c, m, L):
+    """Cell index c from −m to 2m − 1 wrapped into 0 … m − 1, and the shift of its image (branches:
+    an integer division would cost more than the scan of a dense cell)."""
+    if c < 0:
+        return c + m, -L
+    if c >= m:
+        return c - m, L
+    return c, 0.0
+
+
+@event_kernel()
+def scan_pair(P, I, F, count, buf, i, j, t, L):
+    """scan for i and for j (d = 2, both updated at t, grid at least 3 cells wide) in one sweep
+    over the union of their 3 × 3 neighbourhoods: a cell in both is read once for the two.
+    Returns (time, partner) for i, then for j."""
+    m = int(math.sqrt(count.shape[0]) + 0.5)
+    cx, cy = I[i, CELL], I[i, CELL + 1]
+    ox = I[j, CELL] - cx                       # j's cell relative to i's, across the box's side if need be
+    oy = I[j, CELL + 1] - cy
+    jx, jy = P[j, X], P[j, X + 1]
+    if ox > 1:
+        ox -= m
+        jx -= L
+    elif ox < -1:
+        ox += m
+        jx += L
+    if oy > 1:
+        oy -= m
+        jy -= L
+    elif oy < -1:
+        oy += m
+        jy += L
+    a = (P[i, X], P[i, X + 1], P[i, V], P[i, V + 1], 0.5 * P[i, DIAM], I[i, TRACER] == 1)
+    b = (jx, jy, P[j, V], P[j, V + 1], 0.5 * P[j, DIAM], I[j, TRACER] == 1)
+    best_a = best_b = INF
+    pa = pb = -1
+    for dy in range(min(-1, oy - 1), max(1, oy + 1) + 1):
+        ny, shy = wrapped(cy + dy, m, L)
+        for dx in range(min(-1, ox - 1), max(1, ox + 1) + 1):
+            in_a = -1 <= dx <= 1 and -1 <= dy <= 1
+            in_b = -1 <= dx - ox <= 1 and -1 <= dy - oy <= 1
+            if not (in_a or in_b):
+                continue
+            nx, shx = wrapped(cx + dx, m, L)
+            c = nx + m * ny
+            n = count[c]
+            if in_a and in_b:
+                best_a, sa, best_b, sb = _scan_cell2_pair(F, I, c, n, shx, shy, a, b, t, best_a, best_b)
+                if sa >= 0:
+                    pa = int(F[c, 6, sa])
+                if sb >= 0:
+                    pb = int(F[c, 6, sb])
+            elif in_a:
+                best_a, sa = _scan_cell2(F, I, c, n, shx, shy, a[0], a[1], a[2], a[3], a[4], t, best_a, a[5], buf)
+                if sa >= 0:
+                    pa = int(F[c, 6, sa])
+            else:
+                best_b, sb = _scan_cell2(F, I, c, n, shx, shy, b[0], b[1], b[2], b[3], b[4], t, best_b, b[5], buf)
+                if sb >= 0:
+                    pb = int(F[c, 6, sb])
+    return t + best_a, pa, t + best_b, pb
 
 
 # --- random insertion ----------------------------------------------------------------------

@@ -5,7 +5,8 @@ count when it was predicted) and its next cell crossing; the calendar (calendar.
 heap) holds the earlier of the two. Free flight is lazy (a particle carries the time of its
 last update). A collision whose partner has collided since it was predicted is stale: its owner
 is rescanned. A crossing keeps the pending collision and scans only the layer of cells that
-became adjacent. Particles are stored by cell for the scans (cells.py).
+became adjacent. The two partners of a collision are scanned again in one sweep over their
+cells (cells.scan_pair). Particles are stored by cell for the scans (cells.py).
 
 Velocities are rescaled by one factor when the gas has cooled by 4: for hard particles that
 is an exact change of time variable (docs/theory.md §9); pending event times map as
@@ -107,6 +108,23 @@ def predict(P, Q, I, F, count, nbr, shift, layer, buf, i, t, prm, ip):
     I[i, CC] = I[partner, CNT] if partner >= 0 else 0
     Q[i, XT], I[i, XD] = cross_time(P, I, i, prm[P_W], ip[I_D])
     return min(Q[i, CT], Q[i, XT])
+
+
+@event_kernel()
+def predict_pair(P, Q, I, F, count, nbr, shift, layer, buf, i, j, t, prm, ip):
+    """predict for i and j just after their collision, their cells read in one sweep where the
+    grid allows (cells.scan_pair); returns both calendar keys."""
+    if ip[I_D] != 2 or ip[I_M] < 3:
+        return (predict(P, Q, I, F, count, nbr, shift, layer, buf, i, t, prm, ip),
+                predict(P, Q, I, F, count, nbr, shift, layer, buf, j, t, prm, ip))
+    ti, pi, tj, pj = cells.scan_pair(P, I, F, count, buf, i, j, t, prm[P_L])
+    Q[i, CT], I[i, CJ] = ti, pi
+    I[i, CC] = I[pi, CNT] if pi >= 0 else 0
+    Q[j, CT], I[j, CJ] = tj, pj
+    I[j, CC] = I[pj, CNT] if pj >= 0 else 0
+    Q[i, XT], I[i, XD] = cross_time(P, I, i, prm[P_W], 2)
+    Q[j, XT], I[j, XD] = cross_time(P, I, j, prm[P_W], 2)
+    return min(Q[i, CT], Q[i, XT]), min(Q[j, CT], Q[j, XT])
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -388,8 +406,9 @@ def run(P, Q, I, heap, hk, where, F, count, nbr, shift, layer, buf, g, c, prm, i
             c[C_FAIL_I], c[C_FAIL_J] = i, j
             g[G_FAIL_CLOCK] = g[G_CLOCK]
             break
-        calendar.set_key(heap, hk, where, i, predict(P, Q, I, F, count, nbr, shift, layer, buf, i, t, prm, ip))
-        calendar.set_key(heap, hk, where, j, predict(P, Q, I, F, count, nbr, shift, layer, buf, j, t, prm, ip))
+        key_i, key_j = predict_pair(P, Q, I, F, count, nbr, shift, layer, buf, i, j, t, prm, ip)
+        calendar.set_key(heap, hk, where, i, key_i)
+        calendar.set_key(heap, hk, where, j, key_j)
         if g[G_ENERGY] < 0.5 * prm[P_DOF] * prm[P_T_LOW]:          # T_g = 2E/dof below T_LOW
             _rescale(P, Q, I, heap, hk, where, F, t, g, c, prm, ip)
             t = 0.0
