@@ -144,44 +144,53 @@ def fill(P, I, F, count, L, w, m, d):
 # --- pair scans --------------------------------------------------------------------------
 
 @event_kernel(inline="always")
-def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf):
+def _approach(F, c, s, shx, shy, xi, yi, vxi, vyi, ri, t):
+    """(b, gap, disc) of a particle at (xi, yi) with velocity (vxi, vyi) and radius ri, and slot s of
+    cell c at the image (shx, shy), at time t (d = 2): they approach if b < 0 and meet if also
+    disc > 0, after gap/(√disc − b). A particle's own slot has b = 0 exactly; an empty slot NaN."""
+    age = t - F[c, 4, s]
+    dx = F[c, 0, s] + F[c, 2, s] * age + shx - xi
+    dy = F[c, 1, s] + F[c, 3, s] * age + shy - yi
+    dvx = F[c, 2, s] - vxi
+    dvy = F[c, 3, s] - vyi
+    b = dx * dvx + dy * dvy
+    sig = F[c, 5, s] + ri
+    gap = dx * dx + dy * dy - sig * sig
+    return b, gap, b * b - (dvx * dvx + dvy * dvy) * gap
+
+
+@event_kernel(inline="always")
+def _solve_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer):
+    """The earliest contact time among the slots of cell c that approach and meet, and its slot
+    (−1 if none before `best`)."""
+    hit = -1
+    for s in range(n):
+        b, gap, disc = _approach(F, c, s, shx, shy, xi, yi, vxi, vyi, ri, t)
+        if b < 0.0 and disc > 0.0:
+            dt = max(gap / (math.sqrt(disc) - b), 0.0)          # touching: now
+            if dt < best:
+                if tracer and I[int(F[c, 6, s]), TRACER]:
+                    continue                                    # tracers pass through each other
+                best, hit = dt, np.int64(s)
+    return best, hit
+
+
+@event_kernel(inline="always")
+def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer):
     """Earliest contact time (from t) with the n particles of cell c, images shifted by
     (shx, shy), in d = 2; the slot, or −1 if none before `best`. Two passes over the first n
     slots rounded up to PAD: the first, over contiguous fields and without a branch (so it
-    vectorises), keeps the discriminant of the pairs that approach, and counts those with a
-    positive one; the second, run only if there are any, solves for them. (Unsigned indices:
-    numba then emits no negative-index wraparound per access.)"""
+    vectorises), counts the pairs that approach and meet; the second, run only if there are
+    any, solves for them. (Unsigned indices: numba then emits no negative-index wraparound
+    per access.)"""
     c, n = np.uint64(c), (np.uint64(n) + np.uint64(PAD - 1)) // np.uint64(PAD) * np.uint64(PAD)
     kept = 0
     for s in range(n):
-        age = t - F[c, 4, s]
-        dx = F[c, 0, s] + F[c, 2, s] * age + shx - xi
-        dy = F[c, 1, s] + F[c, 3, s] * age + shy - yi
-        dvx = F[c, 2, s] - vxi
-        dvy = F[c, 3, s] - vyi
-        b = dx * dvx + dy * dvy
-        sig = F[c, 5, s] + ri
-        gap = dx * dx + dy * dy - sig * sig
-        disc = b * b - (dvx * dvx + dvy * dvy) * gap
-        keep = (b < 0.0) & (disc > 0.0)             # i's own slot: b = 0 exactly
-        buf[s] = disc if keep else -1.0
-        kept += 1 if keep else 0
-    hit = -1
+        b, gap, disc = _approach(F, c, s, shx, shy, xi, yi, vxi, vyi, ri, t)
+        kept += 1 if (b < 0.0) & (disc > 0.0) else 0
     if kept == 0:
-        return best, hit
-    for s in range(n):
-        if buf[s] > 0.0:
-            age = t - F[c, 4, s]
-            dx = F[c, 0, s] + F[c, 2, s] * age + shx - xi
-            dy = F[c, 1, s] + F[c, 3, s] * age + shy - yi
-            b = dx * (F[c, 2, s] - vxi) + dy * (F[c, 3, s] - vyi)
-            sig = F[c, 5, s] + ri
-            dt = max((dx * dx + dy * dy - sig * sig) / (math.sqrt(buf[s]) - b), 0.0)   # touching: now
-            if dt < best:
-                if tracer and I[int(F[c, 6, s]), TRACER]:
-                    continue                        # tracers pass through each other
-                best, hit = dt, np.int64(s)
-    return best, hit
+        return best, -1
+    return _solve_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer)
 
 
 @event_kernel()
@@ -252,7 +261,7 @@ def scan(P, I, F, count, nbr, shift, layer, buf, c0, code, i, t, L, d):
             for ox in range(x0, x1 + 1):
                 nx, shx = periodic(cx + ox, m, L)
                 c = nx + m * ny
-                best, s = _scan_cell2(F, I, c, count[c], shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer, buf)
+                best, s = _scan_cell2(F, I, c, count[c], shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer)
                 if s >= 0:
                     partner = int(F[c, 6, s])
         return t + best, partner
@@ -269,29 +278,6 @@ def scan(P, I, F, count, nbr, shift, layer, buf, c0, code, i, t, L, d):
 
 
 @event_kernel(inline="always")
-def _solve_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer):
-    """The second pass of _scan_cell2 without its buffer: the discriminants computed again."""
-    hit = -1
-    for s in range(n):
-        age = t - F[c, 4, s]
-        dx = F[c, 0, s] + F[c, 2, s] * age + shx - xi
-        dy = F[c, 1, s] + F[c, 3, s] * age + shy - yi
-        dvx = F[c, 2, s] - vxi
-        dvy = F[c, 3, s] - vyi
-        b = dx * dvx + dy * dvy
-        sig = F[c, 5, s] + ri
-        gap = dx * dx + dy * dy - sig * sig
-        disc = b * b - (dvx * dvx + dvy * dvy) * gap
-        if b < 0.0 and disc > 0.0:
-            dt = max(gap / (math.sqrt(disc) - b), 0.0)
-            if dt < best:
-                if tracer and I[int(F[c, 6, s]), TRACER]:
-                    continue
-                best, hit = dt, np.int64(s)
-    return best, hit
-
-
-@event_kernel(inline="always")
 def _scan_cell2_pair(F, I, c, n, shx, shy, a, b_, t, best_a, best_b):
     """_scan_cell2 for two particles at once (a, b_: (x, y, vx, vy, r, tracer) each): the slots
     are read once for both. Returns (best, slot) for each."""
@@ -299,19 +285,9 @@ def _scan_cell2_pair(F, I, c, n, shx, shy, a, b_, t, best_a, best_b):
     kept_a = 0
     kept_b = 0
     for s in range(n):
-        age = t - F[c, 4, s]
-        px = F[c, 0, s] + F[c, 2, s] * age + shx
-        py = F[c, 1, s] + F[c, 3, s] * age + shy
-        vx, vy, r = F[c, 2, s], F[c, 3, s], F[c, 5, s]
-        dx, dy, dvx, dvy = px - a[0], py - a[1], vx - a[2], vy - a[3]
-        b = dx * dvx + dy * dvy
-        sig = r + a[4]
-        disc = b * b - (dvx * dvx + dvy * dvy) * (dx * dx + dy * dy - sig * sig)
+        b, gap, disc = _approach(F, c, s, shx, shy, a[0], a[1], a[2], a[3], a[4], t)
         kept_a += 1 if (b < 0.0) & (disc > 0.0) else 0
-        dx, dy, dvx, dvy = px - b_[0], py - b_[1], vx - b_[2], vy - b_[3]
-        b = dx * dvx + dy * dvy
-        sig = r + b_[4]
-        disc = b * b - (dvx * dvx + dvy * dvy) * (dx * dx + dy * dy - sig * sig)
+        b, gap, disc = _approach(F, c, s, shx, shy, b_[0], b_[1], b_[2], b_[3], b_[4], t)
         kept_b += 1 if (b < 0.0) & (disc > 0.0) else 0
     hit_a = hit_b = -1
     if kept_a:
@@ -332,6 +308,17 @@ def wrapped(c, m, L):
     return c, 0.0
 
 
+@event_kernel(inline="always")
+def _nearest_image(offset, x, m, L):
+    """A neighbour's cell offset along one side (−1, 0 or 1 once wrapped) and its position, seen
+    across the box's side if that is where it is adjacent."""
+    if offset > 1:
+        return offset - m, x - L
+    if offset < -1:
+        return offset + m, x + L
+    return offset, x
+
+
 @event_kernel()
 def scan_pair(P, I, F, count, buf, i, j, t, L):
     """scan for i and for j (d = 2, both updated at t, grid at least 3 cells wide) in one sweep
@@ -339,21 +326,8 @@ def scan_pair(P, I, F, count, buf, i, j, t, L):
     Returns (time, partner) for i, then for j."""
     m = int(math.sqrt(count.shape[0]) + 0.5)
     cx, cy = I[i, CELL], I[i, CELL + 1]
-    ox = I[j, CELL] - cx                       # j's cell relative to i's, across the box's side if need be
-    oy = I[j, CELL + 1] - cy
-    jx, jy = P[j, X], P[j, X + 1]
-    if ox > 1:
-        ox -= m
-        jx -= L
-    elif ox < -1:
-        ox += m
-        jx += L
-    if oy > 1:
-        oy -= m
-        jy -= L
-    elif oy < -1:
-        oy += m
-        jy += L
+    ox, jx = _nearest_image(I[j, CELL] - cx, P[j, X], m, L)       # j's cell and position seen from i's
+    oy, jy = _nearest_image(I[j, CELL + 1] - cy, P[j, X + 1], m, L)
     a = (P[i, X], P[i, X + 1], P[i, V], P[i, V + 1], 0.5 * P[i, DIAM], I[i, TRACER] == 1)
     b = (jx, jy, P[j, V], P[j, V + 1], 0.5 * P[j, DIAM], I[j, TRACER] == 1)
     best_a = best_b = INF
@@ -375,11 +349,11 @@ def scan_pair(P, I, F, count, buf, i, j, t, L):
                 if sb >= 0:
                     pb = int(F[c, 6, sb])
             elif in_a:
-                best_a, sa = _scan_cell2(F, I, c, n, shx, shy, a[0], a[1], a[2], a[3], a[4], t, best_a, a[5], buf)
+                best_a, sa = _scan_cell2(F, I, c, n, shx, shy, a[0], a[1], a[2], a[3], a[4], t, best_a, a[5])
                 if sa >= 0:
                     pa = int(F[c, 6, sa])
             else:
-                best_b, sb = _scan_cell2(F, I, c, n, shx, shy, b[0], b[1], b[2], b[3], b[4], t, best_b, b[5], buf)
+                best_b, sb = _scan_cell2(F, I, c, n, shx, shy, b[0], b[1], b[2], b[3], b[4], t, best_b, b[5])
                 if sb >= 0:
                     pb = int(F[c, 6, sb])
     return t + best_a, pa, t + best_b, pb
