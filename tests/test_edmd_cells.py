@@ -36,7 +36,7 @@ def test_a_pairs_joint_scan_finds_what_two_scans_find():
         su, nu = gas_setup(400, phi, per_cell)
         S, g, c, prm, ip = R.new_gas(su, 5)
         R.advance_to(S, g, c, prm, ip, 5.0 / nu, su, "test")
-        P, Q, I, heap, hk, where, F, count, nbr, shift, layer, buf = S
+        P, Q, I, heap, hk, where, F, count, nbr, shift, layer = S
         t, m, L = g[K.G_TIME], int(ip[K.I_M]), prm[K.P_L]
         assert m >= 3
         compared = across = 0
@@ -51,9 +51,9 @@ def test_a_pairs_joint_scan_finds_what_two_scans_find():
             for p in (i, j):                    # both updated at t, as after their collision
                 K._advance(P, p, t, 2)
                 cells.sync(P, I, F, p, 2, m)
-            one = cells.scan(P, I, F, count, nbr, shift, layer, buf, ci, -1, i, t, L, 2)
-            other = cells.scan(P, I, F, count, nbr, shift, layer, buf, K.cell_id(I, j, m), -1, j, t, L, 2)
-            ti, pi, tj, pj = cells.scan_pair(P, I, F, count, buf, i, j, t, L)
+            one = cells.scan(P, I, F, count, nbr, shift, layer, ci, -1, i, t, L, 2)
+            other = cells.scan(P, I, F, count, nbr, shift, layer, K.cell_id(I, j, m), -1, j, t, L, 2)
+            ti, pi, tj, pj = cells.scan_pair(P, I, F, count, i, j, t, L)
             assert (pi, pj) == (one[1], other[1])
             np.testing.assert_allclose([ti, tj], [one[0], other[0]], rtol=1e-12)
             compared += 1

@@ -53,20 +53,19 @@ def layer_table(offsets, d):
 
 
 def new_cells(cells, d, capacity):
-    """Empty slots (F, count) and a scratch row for the scans, the capacity rounded up to a
-    multiple of PAD. A slot past a cell's count holds a NaN position (fill, remove), so a scan
-    can read a cell's first count[c] slots rounded up to PAD: a NaN fails every test."""
+    """Empty slots (F, count), the capacity rounded up to a multiple of PAD. A slot past a cell's
+    count holds a NaN position (fill, remove), so a scan can read a cell's first count[c] slots
+    rounded up to PAD: a NaN fails every test."""
     capacity = -(-capacity // PAD) * PAD
-    return np.full((cells, slot_fields(d), capacity), np.nan), np.zeros(cells, np.int64), np.zeros(capacity)
+    return np.full((cells, slot_fields(d), capacity), np.nan), np.zeros(cells, np.int64)
 
 
 def grown(F, capacity):
-    """The same slots with room for `capacity` particles per cell (contents kept), and a new
-    scratch row."""
+    """The same slots with room for `capacity` particles per cell (contents kept)."""
     capacity = -(-capacity // PAD) * PAD
     F2 = np.full((F.shape[0], F.shape[1], capacity), np.nan)
     F2[:, :, :F.shape[2]] = F
-    return F2, np.zeros(capacity)
+    return F2
 
 
 @event_kernel()
@@ -232,7 +231,7 @@ def periodic(c, m, L):
 
 
 @event_kernel()
-def scan(P, I, F, count, nbr, shift, layer, buf, c0, code, i, t, L, d):
+def scan(P, I, F, count, nbr, shift, layer, c0, code, i, t, L, d):
     """(absolute time, partner) of i's earliest collision with the particles of the cells around
     cell c0: all of them if code < 0, else the layer that a crossing of that code made adjacent.
     (Whole tables and indices are passed, not rows: a row would be a new array view per call.)"""
@@ -320,7 +319,7 @@ def _nearest_image(offset, x, m, L):
 
 
 @event_kernel()
-def scan_pair(P, I, F, count, buf, i, j, t, L):
+def scan_pair(P, I, F, count, i, j, t, L):
     """scan for i and for j (d = 2, both updated at t, grid at least 3 cells wide) in one sweep
     over the union of their 3 × 3 neighbourhoods: a cell in both is read once for the two.
     Returns (time, partner) for i, then for j."""
