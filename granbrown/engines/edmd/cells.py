@@ -52,17 +52,23 @@ def layer_table(offsets, d):
     return np.array([np.flatnonzero(offsets[:, k] == (1 if up else -1)) for k in range(d) for up in (0, 1)])
 
 
+@event_kernel(inline="always")
+def padded(n):
+    """n rounded up to a multiple of PAD."""
+    return (n + (PAD - 1)) // PAD * PAD
+
+
 def new_cells(cells, d, capacity):
     """Empty slots (F, count), the capacity rounded up to a multiple of PAD. A slot past a cell's
     count holds a NaN position (fill, remove), so a scan can read a cell's first count[c] slots
     rounded up to PAD: a NaN fails every test."""
-    capacity = -(-capacity // PAD) * PAD
+    capacity = padded(capacity)
     return np.full((cells, slot_fields(d), capacity), np.nan), np.zeros(cells, np.int64)
 
 
 def grown(F, capacity):
     """The same slots with room for `capacity` particles per cell (contents kept)."""
-    capacity = -(-capacity // PAD) * PAD
+    capacity = padded(capacity)
     F2 = np.full((F.shape[0], F.shape[1], capacity), np.nan)
     F2[:, :, :F.shape[2]] = F
     return F2
@@ -182,7 +188,7 @@ def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer):
     vectorises), counts the pairs that approach and meet; the second, run only if there are
     any, solves for them. (Unsigned indices: numba then emits no negative-index wraparound
     per access.)"""
-    c, n = np.uint64(c), (np.uint64(n) + np.uint64(PAD - 1)) // np.uint64(PAD) * np.uint64(PAD)
+    c, n = np.uint64(c), np.uint64(padded(n))
     kept = 0
     for s in range(n):
         b, gap, disc = _approach(F, c, s, shx, shy, xi, yi, vxi, vyi, ri, t)
@@ -222,11 +228,12 @@ def _scan_cell(F, I, c, n, sh, xi, vi, ri, t, best, tracer, d):
 
 @event_kernel(inline="always")
 def periodic(c, m, L):
-    """Cell index c − 1 … m along one side, wrapped into the grid, and the shift of its image."""
+    """Cell index c from −m to 2m − 1 along one side, wrapped into the grid, and the shift of its
+    image (branches: an integer division would cost more than the scan of a dense cell)."""
     if c < 0:
-        return m - 1, -L
-    if c == m:
-        return 0, L
+        return c + m, -L
+    if c >= m:
+        return c - m, L
     return c, 0.0
 
 
@@ -280,7 +287,7 @@ def scan(P, I, F, count, nbr, shift, layer, c0, code, i, t, L, d):
 def _scan_cell2_pair(F, I, c, n, shx, shy, a, b_, t, best_a, best_b):
     """_scan_cell2 for two particles at once (a, b_: (x, y, vx, vy, r, tracer) each): the slots
     are read once for both. Returns (best, slot) for each."""
-    c, n = np.uint64(c), (np.uint64(n) + np.uint64(PAD - 1)) // np.uint64(PAD) * np.uint64(PAD)
+    c, n = np.uint64(c), np.uint64(padded(n))
     kept_a = 0
     kept_b = 0
     for s in range(n):
@@ -294,17 +301,6 @@ def _scan_cell2_pair(F, I, c, n, shx, shy, a, b_, t, best_a, best_b):
     if kept_b:
         best_b, hit_b = _solve_cell2(F, I, c, n, shx, shy, b_[0], b_[1], b_[2], b_[3], b_[4], t, best_b, b_[5])
     return best_a, hit_a, best_b, hit_b
-
-
-@event_kernel(inline="always")
-def wrapped(c, m, L):
-    """Cell index c from −m to 2m − 1 wrapped into 0 … m − 1, and the shift of its image (branches:
-    an integer division would cost more than the scan of a dense cell)."""
-    if c < 0:
-        return c + m, -L
-    if c >= m:
-        return c - m, L
-    return c, 0.0
 
 
 @event_kernel(inline="always")
@@ -332,13 +328,13 @@ def scan_pair(P, I, F, count, i, j, t, L):
     best_a = best_b = INF
     pa = pb = -1
     for dy in range(min(-1, oy - 1), max(1, oy + 1) + 1):
-        ny, shy = wrapped(cy + dy, m, L)
+        ny, shy = periodic(cy + dy, m, L)
         for dx in range(min(-1, ox - 1), max(1, ox + 1) + 1):
             in_a = -1 <= dx <= 1 and -1 <= dy <= 1
             in_b = -1 <= dx - ox <= 1 and -1 <= dy - oy <= 1
             if not (in_a or in_b):
                 continue
-            nx, shx = wrapped(cx + dx, m, L)
+            nx, shx = periodic(cx + dx, m, L)
             c = nx + m * ny
             n = count[c]
             if in_a and in_b:
