@@ -60,7 +60,7 @@ def new_tables(n, m, d, L, capacity):
     Q[:, MASS] = 1.0
     Q[:, LAST] = -INF
     Q[:, CT] = Q[:, XT] = INF
-    I = np.zeros((n, NI), np.int64)
+    I = np.zeros((n, NI), np.int32)
     I[:, SLOT] = I[:, CJ] = -1
     nbr, shift, layer = cells.neighbour_tables(m, d, L)
     F, count = cells.new_cells(nbr.shape[0], d, capacity)
@@ -393,7 +393,7 @@ def run(P, Q, I, heap, hk, where, F, count, nbr, shift, layer, g, c, prm, ip, cl
                              _cross(P, Q, I, F, count, nbr, shift, layer, i, t, prm, ip))
             c[C_CROSSINGS] += 1
             continue
-        j = I[i, CJ]
+        j = np.int64(I[i, CJ])
         if j < 0 or I[j, CNT] != I[i, CC]:
             c[C_STALE] += 1
             calendar.set_key(heap, hk, where, i, predict(P, Q, I, F, count, nbr, shift, layer, i, t, prm, ip))

@@ -3,8 +3,9 @@
 Per particle (authoritative, row i is particle i):
 P (float64, N × 8): position at the last update, velocity, last update time, diameter.
 Q (float64, N × 4): mass, clock of the last collision, pending collision time, next crossing.
-I (int64, N × 13): periodic image, collision count, near-collapse run, cell, slot in the cell,
-pending partner and its count when predicted, crossing code, tracer flag.
+I (int32, N × 13): periodic image, collision count, near-collapse run, cell, slot in the cell,
+pending partner and its count when predicted, crossing code, tracer flag (int32: 52 bytes a
+particle instead of 104; a particle's collision count would need 2³¹ collisions to overflow).
 
 Per cell (a copy of what a pair test reads, stored by cell so that scanning a cell is a loop
 over contiguous floats): F (float64, cells × fields × capacity) holds, for the count[c]

@@ -165,7 +165,7 @@ def advance_to(S, g, c, prm, ip, clock_end, setup, stage, ids=None, out_clock=No
                        lnt)
         if status != K.FULL:
             break
-        K.room(S, S[K.S_F].shape[2] + max(4, S[K.S_F].shape[2] // 4))     # a cell filled up: more slots
+        K.room(S, S[K.S_F].shape[2] + cells.PAD)          # a cell filled up: PAD more slots in every cell
     _check(status, g, c, setup, stage)
     if flow is not None:                                # the resolved gas flow at the outputs
         flow.update(local_flow=out_u, flow_modes=out_flow)
