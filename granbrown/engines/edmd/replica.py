@@ -143,7 +143,7 @@ def schedule(S, t, prm, ip):
         need = K.schedule_all(*S, t, prm, ip)
         if need == 0:
             return
-        K.room(S, _slots(need))
+        K.room(S, need)                                 # the fullest cell (a later one that fills up gets PAD more)
 
 
 def advance_to(S, g, c, prm, ip, clock_end, setup, stage, ids=None, out_clock=None, history=None, flow=None):
