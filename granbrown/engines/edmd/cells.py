@@ -15,7 +15,7 @@ each slot of a cell in both neighbourhoods.
 
 Measured and not taken: slots blocked by PAD (F[c, s // PAD, field, s % PAD], so a dense cell's
 scan reads 4 cache lines instead of one line per field, and the slots a cell leaves empty are
-never read): 0.97–1.10× collisions/s at φ = 0.1 (2 and 1 per cell), 0.47× at φ = 0.00104 (16
+never read): 0.97–1.10× collisions/s at φ = 0.1 with 2 per cell, 0.88× with 1, 0.47× at φ = 0.00104 (16
 per cell, 4 blocks a cell; the cause not found). So at N = 3025 and φ = 0.1 the cache lines a
 scan reads are not what limits it.
 """
