@@ -19,7 +19,7 @@ import numpy as np
 
 from . import theory
 from .api import load_scene, run_kept, run_quietly
-from .engines.gas_tracers import without_momentum_share
+from .engines.gas_tracers import finite_gas_factor
 from .errors import DomainError
 from .parameters import Parameters
 from .theory.hydrodynamics import backflow_estimate
@@ -113,8 +113,8 @@ def dsmc_fixed_step_against_exact(trajectories=20000, t0=0.01):
 
 def edmd_against_dsmc(gas_particles=400, tracers=2, replicas=60):
     """Exact hard disks at the paper's Fig. 7 point (a small gas) against the DSMC of it, on the
-    same t* grid at the measured ε; the tracers' momentum share is divided out (T by 1 − s,
-    the MSD by (1 − s)², docs/beyond_boltzmann.md)."""
+    same t* grid at the measured ε, with the finite gas's correction (theory/finite_gas.py) applied
+    to the DSMC of the unbounded gas."""
     md = run_quietly(_scene("edmd", {**FIG7, "solid_fraction": 1.0383e-3}, {"seed": 34, "t_star_max": 10.0},
                             {"gas_particles": gas_particles, "tracers": tracers, "replicas": replicas},
                             observe=("temperature_ratio", "msd"))).points[0]
@@ -125,13 +125,15 @@ def edmd_against_dsmc(gas_particles=400, tracers=2, replicas=60):
                              {"seed": 35, "trajectories": 100000, "t_star_max": float(t[-1]),
                               "t_star_min": float(t[0]), "samples": int(t.size)},
                              observe=("temperature_ratio", "msd"))).points[0]
-    name = (f"edmd ({gas_particles} disks × {tracers} tracers × {replicas}, momentum share {share:.3f} divided out) "
-            "against dsmc at the measured ε, Fig. 7 point")
-    T, dT = without_momentum_share(md, "temperature", *md.scalar("temperature_ratio_plateau"))
-    msd, dmsd = without_momentum_share(md, "msd", md.series["msd_reduced"][-1], md.series["msd_reduced_stderr"][-1])
-    return [Check(name, "T∞/T_g", T, dT, *ref.scalar("temperature_ratio_plateau"), "dsmc (10⁵)"),
-            Check(name, f"MSD(t* = {t[-1]:.2f})", msd, dmsd, ref.series["msd_reduced"][-1],
-                  ref.series["msd_reduced_stderr"][-1], "dsmc (10⁵)")]
+    name = (f"edmd ({gas_particles} disks × {tracers} tracers × {replicas}, momentum share {share:.3f}) "
+            "against dsmc at the measured ε and the finite gas, Fig. 7 point")
+    T_ref, dT_ref = ref.scalar("temperature_ratio_plateau")
+    f_T = finite_gas_factor(md, "temperature")
+    f_msd = float(finite_gas_factor(md, "msd", [t[-1]])[0])
+    reference = "dsmc (10⁵) × the finite gas"
+    return [Check(name, "T∞/T_g", *md.scalar("temperature_ratio_plateau"), f_T * T_ref, f_T * dT_ref, reference),
+            Check(name, f"MSD(t* = {t[-1]:.2f})", md.series["msd_reduced"][-1], md.series["msd_reduced_stderr"][-1],
+                  f_msd * ref.series["msd_reduced"][-1], f_msd * ref.series["msd_reduced_stderr"][-1], reference)]
 
 
 def backflow_shift(p, solid_fraction):
@@ -156,18 +158,18 @@ def edmd_dense_against_theory(solid_fraction=0.1, replicas=60, tracers=10):
                             {"gas_particles": 3025, "tracers": tracers, "replicas": replicas},
                             observe=("temperature_ratio", "msd"))).points[0]
     name = f"edmd at φ = {solid_fraction:g} (3025 disks, {tracers * replicas} trajectories) against theory at the measured ε"
-    ref = pt.theory["temperature_ratio_sonine"]
+    ref = pt.theory["temperature_ratio_sonine_finite_gas"]
     shift, high = backflow_shift(theory.at_epsilon(_params(pt), pt.scalars["epsilon_measured"]), solid_fraction)
-    T, dT = without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_plateau"))
-    Tl, dTl = without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_local_plateau"))
-    Tf, dTf = without_momentum_share(pt, "temperature", *pt.scalar("flow_temperature_ratio_plateau"))
+    T, dT = pt.scalar("temperature_ratio_plateau")
+    Tl, dTl = pt.scalar("temperature_ratio_local_plateau")
+    Tf, dTf = pt.scalar("flow_temperature_ratio_plateau")
     law = (f"correlated collisions, beyond Boltzmann–Lorentz and Enskog: the measured law gives {100 * shift:+.1f} % "
            f"(at most {100 * high:+.1f} % with its slope's ±{100 * BACKFLOW_SLOPE_UNCERTAINTY:.0f} %, "
            "docs/beyond_boltzmann.md)")
-    return [Check(name, "T∞/T_g relative to the gas flow", Tl, dTl, ref, reference_name="finite-Δ Sonine",
+    return [Check(name, "T∞/T_g relative to the gas flow", Tl, dTl, ref, reference_name="finite-Δ Sonine, finite gas",
                   known=law, allowance=high * ref, sign=+1),
             Check(name, "T∞/T_g", T, dT, ref + Tf, dTf,
-                  reference_name="finite-Δ Sonine + riding the HCS vortices (the run's flow T/T_g)",
+                  reference_name="finite-Δ Sonine, finite gas + riding the HCS vortices (the run's flow T/T_g)",
                   known=law, allowance=high * ref, sign=+1)]
 
 
@@ -188,12 +190,13 @@ def md_against_edmd(replicas=8, md=None, ed=None):
     name = (f"md (LAMMPS, overlap {o['max_overlap']:g}, {o['steps_per_contact']:g} steps per contact, {o['replicas']} "
             f"× {o['tracers']} tracers) against edmd ({ed_scene['edmd']['replicas']} × {o['tracers']}), "
             f"{o['gas_particles']} disks at φ = {md.parameters['solid_fraction']:g}, momentum share "
-            f"{md.scalars['momentum_share']:.3f} divided out of both")
+            f"{md.scalars['momentum_share']:.3f}; edmd moved to md's finite gas (its measured ε)")
     checks = []
     for q, key, kind in (("T∞/T_g", "temperature_ratio_plateau", "temperature"), ("D*", "reduced_diffusion", "diffusion")):
         if key in md.scalars and key in ed.scalars:
-            checks.append(Check(name, q, *without_momentum_share(md, kind, *md.scalar(key)),
-                                *without_momentum_share(ed, kind, *ed.scalar(key)), reference_name="edmd"))
+            move = finite_gas_factor(md, kind) / finite_gas_factor(ed, kind)
+            value, err = ed.scalar(key)
+            checks.append(Check(name, q, *md.scalar(key), move * value, move * err, reference_name="edmd"))
     return checks
 
 
@@ -228,8 +231,8 @@ def _kept(scene, overrides, folder):
 def md_scene_against_edmd(scene_name, replicas=16, edmd_replicas=400, runs=None):
     """A built-in md scene at its own N, K and density against exact hard disks (edmd) there: the
     whole T/T_g(t*) and MSD(t*) curves of every point. Both give the tracers' momentum to the gas,
-    so both carry the same finite-gas momentum share, divided out of both. runs: a folder where
-    the two runs are kept (and read back)."""
+    so both are the same finite gas (edmd's curves moved to md's measured ε by the finite-gas
+    theory's ratio). runs: a folder where the two runs are kept (and read back)."""
     observe = 'observe.quantities=["temperature_ratio", "msd"]'
     keep = (lambda engine: None) if runs is None else (lambda engine: Path(runs) / f"{scene_name}_{engine}")
     md_res = _kept(scene_name, [f"md.replicas={replicas}", observe], keep("md"))
@@ -243,13 +246,14 @@ def md_scene_against_edmd(scene_name, replicas=16, edmd_replicas=400, runs=None)
     for md, ed in zip(md_res.points, ed_res.points):
         name = (f"{scene_name} (md, {replicas} replicas) against edmd ({edmd_replicas}), α = {md.parameters['alpha']:g}, "
                 f"{gas['gas_particles']} disks, φ = {md.parameters['solid_fraction']:g}, momentum share "
-                f"{md.scalars['momentum_share']:.3f} divided out")
-        for key, label, quantity in (("temperature_ratio", "T/T_g(t*)", "temperature"),
+                f"{md.scalars['momentum_share']:.3f}, both a finite gas")
+        for key, label, quantity in (("temperature_ratio", "T/T_g(t*)", "temperature_t"),
                                      ("msd_reduced", "MSD(t*)", "msd")):
-            a = without_momentum_share(md, quantity, np.asarray(md.series[key]), np.asarray(md.series[key + "_stderr"]))
-            b = without_momentum_share(ed, quantity, ed.series[key], ed.series[key + "_stderr"])
-            checks.append(_worst_frame(name, label, md.series["t_star"], *a, md.counters["trajectories"],
-                                       ed.series["t_star"], *b, ed.counters["trajectories"]))
+            t = np.asarray(ed.series["t_star"])
+            move = finite_gas_factor(md, quantity, t) / finite_gas_factor(ed, quantity, t)
+            b = (move * np.asarray(ed.series[key]), move * np.asarray(ed.series[key + "_stderr"]))
+            checks.append(_worst_frame(name, label, md.series["t_star"], md.series[key], md.series[key + "_stderr"],
+                                       md.counters["trajectories"], t, *b, ed.counters["trajectories"]))
     return checks
 
 

@@ -5,12 +5,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import chi2
 
 from analysis import observables as obs
 from analysis.dumps import per_atom_samples
 from analysis.ensemble import tracer_series
 from .. import theory
 from ..errors import SceneError
+from ..parameters import Parameters
+from ..theory import finite_gas
 from ..theory.hydrodynamics import backflow_estimate, number_density
 from ..validation import is_integer, is_positive
 
@@ -44,6 +47,8 @@ GAS_IGNORED_RUN_KEYS = {
 BACKFLOW_WARN = 0.01
 #: homogeneity limit of observables.homogeneity (1 = homogeneous, statistical noise ~ 0.2)
 HCS_LIMIT = 3.0
+#: the chance that a homogeneous gas's mean ratio passes its limit (homogeneity_limit)
+HCS_FALSE_ALARM = 1e-6
 
 
 #: seeds (replica_seed): LAMMPS's Marsaglia generator (create_atoms, velocity, set type/subset) takes
@@ -65,47 +70,46 @@ def tracer_gas_density(p, options):
     return number_density(p.solid_fraction, p.dimension) * (n - k) / n
 
 
-#: what the finite gas's zero total momentum does to each quantity of a tracer with mass share
-#: s = M/M_tot (the results' momentum_share), K tracers per gas (docs/beyond_boltzmann.md):
-#: the temperature carries (1 − s), exact in equilibrium for any K; the MSD and D* carry
-#: (1 − s)² + (K − 1)s², since the gas's centre of mass drifts against the sum of all K tracers'
-#: displacements, each of which is an unbounded gas's relative to the gas (overdamped limit)
-QUANTITIES_WITH_SHARE = ("temperature", "msd", "diffusion")
-
-
-def share_factor(quantity, share, tracers=1):
-    """The factor zero total momentum puts on `quantity` of each of `tracers` tracers of mass share
-    `share` in one gas (1 for share 0)."""
-    if quantity not in QUANTITIES_WITH_SHARE:
-        raise ValueError(f"quantity must be one of {QUANTITIES_WITH_SHARE}; got {quantity!r}")
-    if not 0.0 <= share < 1.0 or tracers < 1 or tracers * share > 1.0 + 1e-12:
-        raise ValueError(f"need 0 <= share < 1, tracers >= 1 and tracers*share <= 1; got share = {share}, "
-                         f"tracers = {tracers}")
-    if quantity == "temperature":
-        return 1.0 - share
-    return (1.0 - share) ** 2 + (tracers - 1) * share ** 2
-
-
 def momentum_share(p, options):
-    """M/((N − K) m_g + K M): with the total momentum 0, a tracer's ⟨Mv²⟩/d is T(1 − share) in
-    equilibrium (K of the N disks are the tracers)."""
-    mass = 1 / p.mass_ratio
-    return mass / (options["gas_particles"] - options["tracers"] + options["tracers"] * mass)
+    """s = M/((N − K) m_g + K M): one tracer's share of the gas's total mass (K of the N disks are
+    the tracers); theory/finite_gas.py says what it does to each quantity."""
+    return finite_gas.momentum_share(p.mass_ratio, options["gas_particles"], options["tracers"])
 
 
-def plan_finite_gas_momentum(pp, p, options):
+def finite_gas_theory(p, pm, options, t_star, initial_ratio):
+    """The finite-gas entries of the point's theory (theory/finite_gas.py), at the parameters pm of
+    the measured ε, beside the unbounded gas's; the share is the point's own (p, its real Δ)."""
     share = momentum_share(p, options)
-    pp.on("finite_gas_momentum", f"total momentum 0 in a finite gas: each tracer carries {100 * share:.2g} % of "
-                                 "the mass, which lowers its kinetic temperature by that fraction in equilibrium "
-                                 "(momentum_share in the results)")
+    return {**finite_gas.summarize(pm, share, options["tracers"], t_star, initial_ratio),
+            "gas_particles": options["gas_particles"], "initial_temperature_ratio": initial_ratio}
 
 
-def without_momentum_share(point, quantity, *values):
-    """values (of `quantity`: temperature, msd or diffusion) with the point's finite-gas momentum
-    share divided out; unchanged for a point that reports none."""
-    counters = getattr(point, "counters", None) or {}
-    factor = share_factor(quantity, point.scalars.get("momentum_share", 0.0), counters.get("tracers_per_gas", 1))
-    return tuple(v / factor for v in values)
+def plan_finite_gas(pp, p, options, initial_ratio, t_star_max):
+    """The plan entry: the finite-gas levels the run will be compared with (at the nominal ε)."""
+    share, k = momentum_share(p, options), options["tracers"]
+    unbounded = theory.hcs_temperature_ratio(p)
+    level = finite_gas.temperature_level(p, share, k)
+    msd = "" if t_star_max is None else (
+        f", MSD(t* = {t_star_max:g}) x{finite_gas.correction('msd', p, share, k, [t_star_max], initial_ratio)[0]:.4f}")
+    old = finite_gas.equilibrium_share_factor("temperature", share, k)
+    pp.on("finite_gas", f"total momentum 0 in a gas of {options['gas_particles']} with {k} tracer(s): each holds "
+                        f"s = {100 * share:.2g} % of the mass, and their collective mode drags the gas; compared "
+                        f"with the finite-gas theory: T_inf/T_g = {level:.4g} (unbounded gas {unbounded:.4g}, "
+                        f"x{level / unbounded:.4f}; the equilibrium rule said x{old:.4f}){msd} "
+                        f"(docs/theory.md, finite gas; the _finite_gas entries of the results' theory)")
+
+
+def finite_gas_factor(point, quantity, t_star=None):
+    """What the point's finite gas (its theory's momentum share and tracers per gas, its measured ε)
+    multiplies an unbounded gas's `quantity` by (finite_gas.correction): "temperature",
+    "temperature_t", "msd" (the latter two at t_star) or "diffusion"; 1 for a point without one."""
+    fg = point.theory or {}
+    share = fg.get("momentum_share", (point.scalars or {}).get("momentum_share"))     # (results made before it)
+    if not share:
+        return 1.0 if t_star is None else np.ones(np.shape(t_star))
+    tracers = fg.get("tracers_per_gas", (point.counters or {}).get("tracers_per_gas", 1))
+    pm = theory.at_epsilon(Parameters(**point.parameters), point.scalars["epsilon_measured"])
+    return finite_gas.correction(quantity, pm, share, tracers, t_star, fg.get("initial_temperature_ratio", 1.0))
 
 
 def replica_seed(scene_seed, point, replica):
@@ -252,14 +256,34 @@ def tracer_observables(p, pp, trajs, clock, gas_temperature, eps_measured, densi
     return series, scalars, keep, int(len(counts))
 
 
-def hcs_verdict(records, box_over_shear_length):
-    """(hcs_ok, reason or None, worst flow ratio, worst density ratio) over every replica's checks
-    after the HCS stage and at the end of production, and the box against the shear length."""
-    checks = [(rec["gas_check"], "after the HCS stage") for rec in records] + \
-             [(rec["production_check"], "at the end of production") for rec in records]
-    worst, when = max(checks, key=lambda c: max(c[0]["flow_ratio"], c[0]["density_ratio"]))
-    ok = max(worst["flow_ratio"], worst["density_ratio"]) < HCS_LIMIT and box_over_shear_length < 1
-    reason = None if ok else (
-        f"flow ratio {worst['flow_ratio']:.2f}, density ratio {worst['density_ratio']:.2f} "
-        f"{when} (homogeneous: about 1, limit {HCS_LIMIT}); box/L_shear = {box_over_shear_length:.2f}")
-    return ok, reason, worst["flow_ratio"], worst["density_ratio"]
+def homogeneity_limit(cells, replicas, components=1):
+    """The largest mean over `replicas` checks of `cells` cells that a homogeneous gas reaches with
+    probability HCS_FALSE_ALARM: each check's ratio is about χ²_{k(c−1)}/(k c) (k = 1 for the
+    density, d for the flow), so their mean is χ²_{R k (c−1)}/(R k c). A small box's few cells
+    are noisy (4 cells: one check above 3 with probability 0.7 %); HCS_LIMIT where the noise is
+    below it."""
+    dof = replicas * components * (cells - 1)
+    return max(HCS_LIMIT, float(chi2.isf(HCS_FALSE_ALARM, dof)) / (replicas * components * cells))
+
+
+def hcs_verdict(records, box_over_shear_length, dimension=2):
+    """(hcs_ok, reason or None, flow ratio, density ratio): each ratio the mean over the replicas of
+    the checks after the HCS stage and at the end of production, the larger of the two stages;
+    each against the limit its sampling noise allows (homogeneity_limit); and the box against the
+    shear length. A clustering gas raises every replica's ratios, which the mean keeps; one noisy
+    replica out of thousands does not."""
+    stages = {"after the HCS stage": [rec["gas_check"] for rec in records],
+              "at the end of production": [rec["production_check"] for rec in records]}
+    reasons, worst = [], {"flow_ratio": 0.0, "density_ratio": 0.0}
+    for when, checks in stages.items():
+        cells = min(c["cells"] for c in checks)
+        for key, k in (("flow_ratio", dimension), ("density_ratio", 1)):
+            mean = float(np.mean([c[key] for c in checks]))
+            worst[key] = max(worst[key], mean)
+            limit = homogeneity_limit(cells, len(checks), k)
+            if not mean < limit:
+                reasons.append(f"{key.replace('_', ' ')} {mean:.2f} {when} (mean of {len(checks)} replicas, "
+                               f"{cells} cells each; homogeneous: about 1, limit {limit:.3g})")
+    if box_over_shear_length >= 1:
+        reasons.append(f"box/L_shear = {box_over_shear_length:.2f} (at least 1: shear modes grow)")
+    return not reasons, "; ".join(reasons) or None, worst["flow_ratio"], worst["density_ratio"]

@@ -10,7 +10,7 @@ import numpy as np  # noqa: E402
 from .. import theory  # noqa: E402
 from ..errors import GranbrownError  # noqa: E402
 from ..parameters import Parameters  # noqa: E402
-from ..theory import finite_mass  # noqa: E402
+from ..theory import finite_gas, finite_mass  # noqa: E402
 
 #: series key → (y label, theory function of (t*, p, θ0) or None, log y)
 PANELS = {
@@ -18,6 +18,8 @@ PANELS = {
     "msd_reduced": (r"$l^{*2}(t^*)$", theory.msd_reduced, True),
     "fourth_moment": (r"$d\langle v^4\rangle/((d+2)\langle v^2\rangle^2)$", None, False),
 }
+#: series key → the finite gas's curve of (t*, p, share, tracers, θ0) (theory/finite_gas.py)
+FINITE_GAS_CURVES = {"temperature_ratio": finite_gas.temperature_ratio, "msd_reduced": finite_gas.msd_reduced}
 
 
 def _save(fig, ax, path):
@@ -69,11 +71,17 @@ def series_figure(results, key, out_dir, name=None, title=None, x_map=None, xlab
             xs = np.geomspace(x.min(), x.max(), 120)
             if curve is not None and xkey == "t_star":
                 ax.plot(x_map(xs, p), curve(xs, p, ratio0), "-", color=color, lw=1)
+            share = pt["theory"].get("momentum_share")
+            if share and key in FINITE_GAS_CURVES and xkey == "t_star":
+                pm = theory.at_epsilon(p, pt["theory"]["epsilon"])
+                ax.plot(x_map(xs, p), FINITE_GAS_CURVES[key](xs, pm, share, pt["theory"]["tracers_per_gas"], ratio0),
+                        "-.", color=color, lw=1.4, label=label + f" finite gas (s = {share:.3g})")
             if key == "temperature_ratio" and (xkey == "t_star" or p.alpha_g < 1):
                 ax.plot(x_map(xs, p), finite_mass.temperature_ratio_relaxation(xs, p, "sonine", ratio0, xkey),
                         "--", color=color, lw=0.8)
-        if key == "temperature_ratio" and pt["theory"].get("temperature_ratio_sonine"):
-            ax.axhline(pt["theory"]["temperature_ratio_sonine"], color=color, ls=":", lw=1)
+        level = pt["theory"].get("temperature_ratio_sonine_finite_gas", pt["theory"].get("temperature_ratio_sonine"))
+        if key == "temperature_ratio" and level:
+            ax.axhline(level, color=color, ls=":", lw=1)
         if key == "fourth_moment":
             ax.axhline(pt["theory"]["gas_fourth_moment"], color=color, ls="--", lw=1)
     if logx:
@@ -83,8 +91,11 @@ def series_figure(results, key, out_dir, name=None, title=None, x_map=None, xlab
     ax.set_xlabel(xlabel or (r"$t^*$" if points[0]["series"].get("t_star") else r"$s=\ln(1+\zeta(0)t/2)$"))
     ax.set_ylabel(ylabel)
     title = title or results["scene"]["name"] + f" ({results['engine']})"
+    finite = any(pt["theory"].get("momentum_share") for pt in points)
     ax.set_title(title + ("\nsolid: FP Eq. (2.23); dashed: finite-Δ Sonine; dotted: its plateau"
-                          if key == "temperature_ratio" else ""), fontsize=9)
+                          + (" (finite gas)" if finite else "") if key == "temperature_ratio" else "")
+                 + ("\ndash-dot: the finite gas (FP, docs/theory.md)" if finite and key in FINITE_GAS_CURVES else ""),
+                 fontsize=9)
     return _save(fig, ax, Path(out_dir) / f"{name or key}.png")
 
 

@@ -43,12 +43,20 @@ def comparison_rows(results):
                 continue
             err = pt["scalars"].get(key + "_stderr")
             for ref_key in refs:
-                ref = pt["theory"].get(ref_key)
+                ref_key, ref = comparable_level(pt["theory"], ref_key)
                 if ref is None:
                     continue
                 dev = (value - ref) / err if err else None
                 rows.append((label, key, ref_key, ref, value, err, dev))
     return rows
+
+
+def comparable_level(theory_, key):
+    """(key, value) of the theory level a point's results are comparable with: a finite gas's own
+    (key + "_finite_gas") where the point has one, never the unbounded gas's level then."""
+    if "momentum_share" in theory_:
+        key = key + "_finite_gas"
+    return key, theory_.get(key)
 
 
 def result_notes(results):

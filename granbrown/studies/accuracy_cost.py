@@ -33,7 +33,7 @@ import numpy as np
 from ..api import kept_results, load_scene, run_scene
 from ..projection import duration, project_scene
 from ..engines.base import replicas_at_once
-from ..engines.gas_tracers import without_momentum_share
+from ..engines.gas_tracers import finite_gas_factor
 from ..results import Results, write_rows
 from .common import command as study_command, plt
 from .many_tracers import PRODUCTION, kept_production
@@ -214,20 +214,17 @@ def wall_time(res: Results) -> float:
     return res.wall_time
 
 
-def _scalars(pt, share_out):
-    """(T, dT, D, dD) with the finite-gas momentum share divided out when asked."""
+def _scalars(pt):
+    """(T, dT, D, dD) as measured."""
     T, dT = pt.scalar("temperature_ratio_plateau")
     D, dD = pt.scalar("reduced_diffusion") if "reduced_diffusion" in pt.scalars else (math.nan, math.nan)
-    if share_out:
-        T, dT = without_momentum_share(pt, "temperature", T, dT)
-        D, dD = without_momentum_share(pt, "diffusion", D, dD)
     return T, dT, D, dD
 
 
 def bl_reference(res: Results):
     """The Boltzmann–Lorentz answer at the paper's point, and the theory it corrects."""
     pt = res.points[0]
-    T, dT, D, dD = _scalars(pt, False)
+    T, dT, D, dD = _scalars(pt)
     return {"T": T, "dT": dT, "D": D, "dD": dD, "T_sonine": pt.theory["temperature_ratio_sonine"],
             "D_maxwell": pt.theory["reduced_diffusion_maxwell"], "T_fp": pt.theory["temperature_ratio_fp"],
             "D_fp": pt.theory["reduced_diffusion"]}
@@ -235,18 +232,19 @@ def bl_reference(res: Results):
 
 def row(case: Case, res: Results, refs: dict) -> dict:
     pt = res.points[0]
-    T, dT, D, dD = _scalars(pt, case.engine in ("edmd", "md"))
+    T, dT, D, dD = _scalars(pt)
     if case.reference == "bl":
         bl = refs["bl"]
-        # edmd cools at its own measured ε: the theory there, corrected by the reference's ratio to it
-        kT = pt.theory["temperature_ratio_sonine"] / bl["T_sonine"] if case.engine == "edmd" else 1.0
-        kD = pt.theory["reduced_diffusion_maxwell"] / bl["D_maxwell"] if case.engine == "edmd" else 1.0
+        # edmd cools at its own measured ε in its own finite gas: the theory there, corrected by the
+        # reference's ratio to it, and the finite gas's factor (theory/finite_gas.py)
+        edmd = case.engine == "edmd"
+        kT = pt.theory["temperature_ratio_sonine"] / bl["T_sonine"] * finite_gas_factor(pt, "temperature") if edmd else 1.0
+        kD = pt.theory["reduced_diffusion_maxwell"] / bl["D_maxwell"] * finite_gas_factor(pt, "diffusion") if edmd else 1.0
         refT, drefT, refD, drefD = bl["T"] * kT, bl["dT"] * kT, bl["D"] * kD, bl["dD"] * kD
     else:
         # exact hard disks at the same point, N and K: a change of the cooling rate by the soft
-        # contact is part of the md error, so both are compared as measured (the same momentum
-        # share divided out of both)
-        refT, drefT, refD, drefD = _scalars(refs[case.reference].points[0], True)
+        # contact is part of the md error, so both are compared as measured (the same finite gas)
+        refT, drefT, refD, drefD = _scalars(refs[case.reference].points[0])
     return {"engine": case.engine, "family": case.family, "setting": case.label, "tag": case.tag,
             "trajectories": pt.counters["trajectories"], "wall_s": wall_time(res),
             "epsilon": pt.theory.get("epsilon"), "T": T, "T_stderr": dT, "T_ref": refT, "T_ref_stderr": drefT,

@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import theory
 from ..api import run_scene
-from ..engines.gas_tracers import without_momentum_share
+from ..engines.gas_tracers import finite_gas_factor
 from ..parameters import Parameters
 from ..results import write_rows
 from ..theory.hydrodynamics import backflow_estimate, box_length, shear_instability_length
@@ -44,18 +44,19 @@ def _beyond_point(runs, phi, n, alpha_g, trajectories, seed):
     pt = res.points[0]
     p = Parameters(**pt.parameters)
     pm = theory.at_epsilon(p, pt.scalars["epsilon_measured"])
-    msd, dmsd = without_momentum_share(pt, "msd", pt.series["msd_reduced"][-1], pt.series["msd_reduced_stderr"][-1])
-    eq226 = float(theory.msd_reduced(pt.series["t_star"][-1], pm))
+    # every theory reference at the run's own finite gas (theory/finite_gas.py)
+    msd, dmsd = pt.series["msd_reduced"][-1], pt.series["msd_reduced_stderr"][-1]
+    t_end = pt.series["t_star"][-1]
+    eq226 = float(theory.msd_reduced(t_end, pm)) * float(finite_gas_factor(pt, "msd", [t_end])[0])
     share = pt.scalars["momentum_share"]
-    T, dT = without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_plateau"))
+    T, dT = pt.scalar("temperature_ratio_plateau")
     # the local-flow estimators are off where their sampling noise (8M/N_g) swamps them (the plan says why)
     local = "temperature_ratio_local_plateau" in pt.scalars
-    Tl, dTl = (without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_local_plateau")) if local
-               else (math.nan, math.nan))
+    Tl, dTl = pt.scalar("temperature_ratio_local_plateau") if local else (math.nan, math.nan)
     Tf, dTf = pt.scalar("flow_temperature_ratio_plateau") if local else (math.nan, math.nan)
-    D, dD = without_momentum_share(pt, "diffusion", *pt.scalar("reduced_diffusion"))
-    ref_T = pt.theory["temperature_ratio_sonine"]
-    ref_D = pt.theory["reduced_diffusion_maxwell"]
+    D, dD = pt.scalar("reduced_diffusion")
+    ref_T = pt.theory["temperature_ratio_sonine"] * finite_gas_factor(pt, "temperature")
+    ref_D = pt.theory["reduced_diffusion_maxwell"] * finite_gas_factor(pt, "diffusion")
     n_density = theory.hydrodynamics.number_density(phi)
     L = box_length(n, phi)
     ratio, shift = backflow_estimate(p, phi)

@@ -30,9 +30,27 @@ def prepare(args):
 
 
 def write_page(path, lines):
-    """A study's Markdown page, one line per entry of `lines`."""
+    """A study's Markdown page, one line per entry of `lines`, with the line that says which commit
+    and day made it after its title."""
+    lines = list(lines)
+    lines[1:1] = ["", made_from()]
     Path(path).write_text("\n".join(lines) + "\n")
     return path
+
+
+def made_from():
+    """'Made from commit abc1234 (…) on YYYY-MM-DD.': the checkout the package runs from, if it is one."""
+    import subprocess
+    from datetime import date
+    root = Path(__file__).resolve().parents[2]
+    try:
+        git = lambda *a: subprocess.run(["git", "-C", str(root), *a], capture_output=True, text=True,  # noqa: E731
+                                        timeout=10, check=True).stdout.strip()
+        commit = git("rev-parse", "--short=10", "HEAD")
+        dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
+    except (OSError, subprocess.SubprocessError):
+        return f"Made by an installed granbrown (no git checkout) on {date.today().isoformat()}."
+    return f"Made from commit {commit}{' with uncommitted changes' if dirty else ''} on {date.today().isoformat()}."
 
 
 def band(ax, x, y, err, color, label):

@@ -17,7 +17,8 @@ import numpy as np
 
 from .. import theory
 from ..api import kept_results, run_scene
-from ..engines.gas_tracers import tracer_gas_density, without_momentum_share
+from ..engines.gas_tracers import finite_gas_factor, tracer_gas_density
+from ..theory.finite_gas import equilibrium_share_factor
 from ..parameters import Parameters
 from ..results import write_rows
 from ..theory.finite_mass import temperature_ratio_relaxation
@@ -200,10 +201,11 @@ def section(m):
     point, pt, dsmc, t, pm = m["point"], m["pt"], m["dsmc"], m["t"], m["pm"]
     msd, dmsd = pt.series["msd_reduced"], pt.series["msd_reduced_stderr"]
     scal, dscal = pt.scalar("temperature_ratio_plateau"), dsmc.scalar("temperature_ratio_plateau")
-    T_out, = without_momentum_share(pt, "temperature", scal[0])
-    msd_out, = without_momentum_share(pt, "msd", msd[-1])
-    msd_raw_dev, msd_out_dev = _msd_deviations(m)
+    f_T, f_msd = finite_gas_factor(pt, "temperature"), float(finite_gas_factor(pt, "msd", [t[-1]])[0])
+    msd_raw_dev, msd_fg_dev, msd_old_dev = _msd_deviations(m)
     son, c = pt.theory["temperature_ratio_sonine"], pt.counters
+    son_fg, T_fg = f_T * son, f_T * dscal[0]
+    T_old = equilibrium_share_factor("temperature", pt.scalars["momentum_share"], c["tracers_per_gas"]) * dscal[0]
     dm, ddm = dsmc.series["msd_reduced"][-1], dsmc.series["msd_reduced_stderr"][-1]
     (eps_m, eps_err), paper_eps = m["eps"], m["paper_eps"]
     found, expected = m["encounters"]
@@ -225,22 +227,25 @@ def section(m):
         "(the DSMC's gas is the HCS of the measured ε, without such a distortion).",
         f"- **Tracer–tracer encounters.** In the recorded frames {found:.0f} tracer pairs were closer than σ, against "
         f"{expected:.1f} for uniformly placed tracers.",
-        f"- **Momentum share.** M/M_tot = {pt.scalars['momentum_share']:.4f}.",
+        f"- **Finite gas.** M/M_tot = {pt.scalars['momentum_share']:.4f} per tracer, {c['tracers_per_gas']} per gas: "
+        f"the finite-gas theory (docs/theory.md) multiplies T∞/T_g by {f_T:.4f} and MSD(t* = {t[-1]:.2f}) by "
+        f"{f_msd:.4f}, applied below to the DSMC of the unbounded gas.",
         "",
         f"DSMC runs at the measured ε (Δ rescaled by `theory.at_epsilon`, Δ = {pm.mass_ratio:.5f}), 10⁵ trajectories.",
         "",
-        "| quantity | edmd | edmd ÷ momentum-share factor | DSMC | finite-Δ Sonine | FP |",
+        "| quantity | edmd | DSMC (unbounded gas) | DSMC × finite gas | finite-Δ Sonine × finite gas | FP |",
         "|---|---|---|---|---|---|",
-        f"| T∞/T_g (plateau, t* ≥ t*max/2) | {scal[0]:.4f} ± {scal[1]:.4f} | {T_out:.4f} | "
-        f"{dscal[0]:.4f} ± {dscal[1]:.4f} | {son:.4f} | {pt.theory['temperature_ratio_fp']:.4f} |",
-        f"| MSD(t* = {t[-1]:.2f}) | {msd[-1]:.3f} ± {dmsd[-1]:.3f} | {msd_out:.3f} | {dm:.3f} ± {ddm:.3f} | | "
+        f"| T∞/T_g (plateau, t* ≥ t*max/2) | {scal[0]:.4f} ± {scal[1]:.4f} | {dscal[0]:.4f} ± {dscal[1]:.4f} | "
+        f"{T_fg:.4f} | {son_fg:.4f} | {pt.theory['temperature_ratio_fp']:.4f} |",
+        f"| MSD(t* = {t[-1]:.2f}) | {msd[-1]:.3f} ± {dmsd[-1]:.3f} | {dm:.3f} ± {ddm:.3f} | {f_msd * dm:.3f} | | "
         f"Eq. (2.26) {m['eq226'][-1]:.3f} |",
         "",
-        f"Deviations: T∞/T_g edmd − DSMC = {_sigma(scal[0], scal[1], dscal[0], dscal[1]):+.1f}σ (with the momentum "
-        f"share: {_sigma(T_out, scal[1], dscal[0], dscal[1]):+.1f}σ), edmd ÷ (1 − M/M_tot) − finite-Δ Sonine = "
-        f"{_sigma(T_out, scal[1], son):+.1f}σ; MSD edmd − DSMC = {msd_raw_dev:+.1f}σ (with the "
-        f"momentum share: {msd_out_dev:+.1f}σ). The relative errors: ±{100 * scal[1] / scal[0]:.2f} % "
-        f"on T∞/T_g and ±{100 * dmsd[-1] / msd[-1]:.2f} % on the MSD. The DSMC lies "
+        f"Deviations: T∞/T_g edmd − DSMC × finite gas = {_sigma(scal[0], scal[1], T_fg, f_T * dscal[1]):+.1f}σ "
+        f"(the equilibrium rule: {_sigma(scal[0], scal[1], T_old, dscal[1]):+.1f}σ; the unbounded DSMC: "
+        f"{_sigma(scal[0], scal[1], dscal[0], dscal[1]):+.1f}σ), edmd − finite-Δ Sonine × finite gas = "
+        f"{_sigma(scal[0], scal[1], son_fg):+.1f}σ; MSD edmd − DSMC × finite gas = {msd_fg_dev:+.1f}σ (the "
+        f"equilibrium rule: {msd_old_dev:+.1f}σ; the unbounded DSMC: {msd_raw_dev:+.1f}σ). The relative errors: "
+        f"±{100 * scal[1] / scal[0]:.2f} % on T∞/T_g and ±{100 * dmsd[-1] / msd[-1]:.2f} % on the MSD. The DSMC lies "
         f"{100 * (dm / m['eq226'][-1] - 1):.1f} % above Eq. (2.26) ({_sigma(dm, ddm, m['eq226'][-1]):+.1f}σ): the O(Δ) "
         "correction to the Fokker–Planck limit.",
         "",
@@ -248,25 +253,23 @@ def section(m):
 
 
 def _msd_deviations(m):
-    """(as measured, divided by the momentum-share factor) MSD deviations from the DSMC at the last time, in σ."""
+    """The MSD at the last time against the DSMC, in σ: (the unbounded gas's, × the finite-gas theory,
+    × the equilibrium rule (1 − s)² + (K − 1)s² it replaces)."""
     pt, dsmc = m["pt"], m["dsmc"]
     msd, dmsd = pt.series["msd_reduced"][-1], pt.series["msd_reduced_stderr"][-1]
     dm, ddm = dsmc.series["msd_reduced"][-1], dsmc.series["msd_reduced_stderr"][-1]
-    out, = without_momentum_share(pt, "msd", msd)
-    return _sigma(msd, dmsd, dm, ddm), _sigma(out, dmsd, dm, ddm)
+    f_fg = float(finite_gas_factor(pt, "msd", [pt.series["t_star"][-1]])[0])
+    f_old = equilibrium_share_factor("msd", pt.scalars["momentum_share"], pt.counters["tracers_per_gas"])
+    return tuple(_sigma(msd, dmsd, f * dm, f * ddm) for f in (1.0, f_fg, f_old))
 
 
 def msd_share_finding(measured):
-    """What the two α say about the momentum-share correction of the MSD, (1 − s)² + (K − 1)s²."""
+    """What the two α say about the finite gas's MSD: the theory against the equilibrium rule."""
     devs = [(m["point"].alpha, *_msd_deviations(m)) for m in measured]
-    raw = ", ".join(f"{r:+.1f}σ at α = {a:g}" for a, r, _ in devs)
-    out = ", ".join(f"{o:+.1f}σ" for _, _, o in devs)
-    verdict = ("so at these times the MSD is not lowered by that factor: the correction is contradicted "
-               "by both α, and the MSD is compared as measured" if all(abs(r) < 2 < o for _, r, o in devs) else
-               "so the data do not single out one of the two")
-    return (f"**The momentum share and the MSD.** As measured, the MSD at the last time agrees with the DSMC "
-            f"({raw}); divided by the factor (1 − s)² + (K − 1)s² (s = M/M_tot, K tracers per gas) it lies {out} above, "
-            f"{verdict}.")
+    fg = ", ".join(f"{f:+.1f}σ at α = {a:g}" for a, _, f, _ in devs)
+    old = ", ".join(f"{o:+.1f}σ" for *_, o in devs)
+    return (f"**The finite gas and the MSD.** Against the DSMC times the finite-gas theory the MSD at the last time "
+            f"lies {fg}; against the DSMC times the equilibrium rule (1 − s)² + (K − 1)s² it lies {old}.")
 
 
 def run(args):
@@ -303,20 +306,17 @@ def run(args):
         f"{a_one[0]:.4f} ± {a_one[1]:.4f} ({args.gas_replicas} gases); each α below gives its own.",
         "- **Tracer–tracer encounters.** Tracers pass through each other, as in the md engine; the encounters "
         "counted below match a uniform placement.",
-        "- **Momentum share.** The gas takes up the tracers' momentum, so the total is zero; each tracer's "
-        "⟨Mv²⟩/d is then lowered by its share M/M_tot of the mass (exact in equilibrium: k = 1 for the "
-        "temperature). For the MSD the engine divides by (1 − s)² + (K − 1)s², s = M/M_tot and K tracers per "
-        "gas: the gas's centre of mass drifts against the sum of the K tracers' displacements, each an "
-        "unbounded gas's relative to the gas (overdamped limit; (1 − s)² for one tracer). The measurements "
-        "below test it.",
+        "- **Finite gas.** The gas takes up the tracers' momentum, so the total is zero: each tracer's friction "
+        "acts on its velocity relative to the gas's centre of mass, and the K tracers' collective mode drags the "
+        "gas (docs/theory.md, finite gas). Every comparison below applies that theory to the DSMC and the "
+        "theory of the unbounded gas.",
         "",
         *[line for m in measured for line in section(m)],
         "## What the comparison shows",
         "",
         "The fluctuations that stopped the paper's quantitative comparison are gone (the relative errors above, "
         "against a few per cent from 501 runs). Exact hard disks at the paper's density then agree with the "
-        "Boltzmann–Lorentz DSMC and with the finite-Δ Sonine theory once the exact finite-gas momentum share is "
-        "divided out (the deviations above). Correlated collisions at this density shift T∞/T_g by a predicted "
+        "Boltzmann–Lorentz DSMC and with the finite-Δ Sonine theory at their finite gas (the deviations above). Correlated collisions at this density shift T∞/T_g by a predicted "
         f"{100 * backflow_estimate(PAPER, PAPER.solid_fraction)[1]:+.2f} % at α = 0.9 (the law of "
         "beyond_boltzmann.md).",
         "",

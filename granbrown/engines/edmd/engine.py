@@ -22,7 +22,7 @@ from .. import run_store
 from ..base import Engine, PointResult, Work, replicas_at_once
 from ..checkpoints import check_fingerprint, fingerprint, save_npz
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, combined_rate, hcs_verdict, ignored_run_keys,
-                           momentum_share, plan_correlated_collisions, plan_finite_gas_momentum, stream_seed,
+                           finite_gas_theory, momentum_share, plan_correlated_collisions, plan_finite_gas, stream_seed,
                            tracer_gas_density, tracer_observables, validate_tracers)
 from ..workers import run_replicas
 from .dump import write_tracer_dump
@@ -111,7 +111,7 @@ class EDMDEngine(Engine):
         if "velocity_histogram" in pp:
             pp.on("velocity_histogram", "observable 'velocity_distribution' needs it: tracer speeds at the last "
                                         f"output, {o['histogram_bins']} bins to c = {o['histogram_max']:g}")
-        plan_finite_gas_momentum(pp, p, o)
+        plan_finite_gas(pp, p, o, scene.run["initial_temperature_ratio"], scene.run["t_star_max"])
         cells = cells_for(o, p.solid_fraction)
         pp.on("cell_grid", f"about {cells:g} gas particles per cell"
                            + (f" (auto: the fastest measured size at phi = {p.solid_fraction:g}, interpolated in "
@@ -247,7 +247,7 @@ class EDMDEngine(Engine):
             scalars.update(extra)
         box = box_length(setup.gas_particles, setup.solid_fraction, setup.dimension)
         box_ratio = box / shear_instability_length(p, n) if p.dimension == 2 else 0.0    # (a 2D estimate)
-        hcs_ok, reason, flow_max, density_max = hcs_verdict(records, box_ratio)
+        hcs_ok, reason, flow_max, density_max = hcs_verdict(records, box_ratio, p.dimension)
         scalars.update(backflow_scalars(p) if p.dimension == 2 else {})
         scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, epsilon_source=eps_source,
                        epsilon_fit=eps_fit, epsilon_fit_stderr=eps_fit_err, hcs_ok=hcs_ok,
@@ -261,7 +261,8 @@ class EDMDEngine(Engine):
                     **totals, "cells_per_side": records[0]["cells_per_side"], "wall_s": wall,
                     "collisions_per_s": totals["collisions"] / wall if wall > 0 else None}
         summary = theory.summarize(pm)
-        summary["epsilon_nominal"] = eps_nominal
+        summary.update(finite_gas_theory(p, pm, self.scene.options, series["t_star"],
+                                         self.scene.run["initial_temperature_ratio"]), epsilon_nominal=eps_nominal)
         gas = {"clock": records[0]["history_clock"].tolist(),
                "log_temperature": np.mean([rec["history_log_temperature"] for rec in records], axis=0).tolist()}
         return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,

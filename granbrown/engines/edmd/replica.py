@@ -49,9 +49,15 @@ class EDMDSetup(GasTracerSetup):
         return asdict(self)
 
 
+#: fewest cells per side of a grid (3: a cell's neighbourhood is then distinct cells)
+MIN_CELLS_PER_SIDE = 3
+
+
 def cell_grid(setup, L):
     """(cells per side M, cell side w): cells of about cell_particles gas particles, at least one
-    contact distance wide (a small box may be 1 or 2 cells wide: cells.py scans every image)."""
+    contact distance wide, and at least MIN_CELLS_PER_SIDE of them where the box is that wide (a
+    grid of 1 or 2 per side works, cells.py scanning every image, but its 3^d neighbourhood is the
+    whole box several times over: at N = 60 one cell per side ran 7x slower than projected)."""
     d = setup.dimension
     reach = max(1.0, 0.5 * (1.0 + setup.tracer_diameter))
     if L <= 2 * reach:
@@ -59,7 +65,7 @@ def cell_grid(setup, L):
                               f"({2 * reach:.4g}): more gas particles or a lower solid fraction")
     n = setup.gas_particles / L**d
     w = max(reach, (setup.cell_particles / n) ** (1.0 / d))
-    m = max(1, int(L / w))
+    m = max(1, min(MIN_CELLS_PER_SIDE, int(L / reach)), int(L / w))
     return m, L / m
 
 

@@ -18,7 +18,7 @@ from .. import run_store
 from ..base import Engine, PointResult, Work, replicas_at_once
 from ..checkpoints import check_fingerprint
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, hcs_verdict, ignored_run_keys,
-                           momentum_share, plan_correlated_collisions, plan_finite_gas_momentum, replica_seed,
+                           finite_gas_theory, momentum_share, plan_correlated_collisions, plan_finite_gas, replica_seed,
                            tracer_gas_density, tracer_observables, validate_tracers)
 from ..workers import run_replicas
 from . import fidelity, names
@@ -91,7 +91,7 @@ class MDEngine(Engine):
         pp.on("contacts", f"soft Hooke disks: peak overlap {o['max_overlap']:g} sigma at "
                           f"{o['approach_speed']:g} v_g, {o['steps_per_contact']:g} steps per contact")
         plan_correlated_collisions(pp, p)
-        plan_finite_gas_momentum(pp, p, o)
+        plan_finite_gas(pp, p, o, scene.run["initial_temperature_ratio"], scene.run["t_star_max"])
         pp.on("momentum_to_gas", "the gas takes up the tracers' momentum when they get their velocities (total "
                                  f"zero; a replica whose |V_cm| exceeds {names.MOMENTUM_ROUND_OFF:g} (T_g/m_g)^1/2 "
                                  "is refused)")
@@ -214,7 +214,7 @@ class MDEngine(Engine):
                                                                  setup.tracer_mass, self.scene.options)
         series = {"t_star": series.pop("t_star"), "time": times[keep].tolist(), **series}
         box_ratio = setup.box_length / shear_instability_length(p, n)
-        hcs_ok, reason, flow_max, density_max = hcs_verdict(records, box_ratio)
+        hcs_ok, reason, flow_max, density_max = hcs_verdict(records, box_ratio, p.dimension)
         scalars.update(backflow_scalars(p))
         scalars.update(epsilon_nominal=eps_nominal, epsilon_measured=eps_measured, epsilon_source=eps_source,
                        epsilon_fit=zeta_fit / scale, epsilon_fit_stderr=zeta_err / scale, hcs_ok=hcs_ok,
@@ -234,7 +234,8 @@ class MDEngine(Engine):
                     "wall_s": wall, "atom_steps_per_s": atoms * (setup.hcs_steps + setup.production_steps)
                     * len(records) / wall}
         summary = theory.summarize(pm)
-        summary["epsilon_nominal"] = eps_nominal
+        summary.update(finite_gas_theory(p, pm, self.scene.options, series["t_star"],
+                                         self.scene.run["initial_temperature_ratio"]), epsilon_nominal=eps_nominal)
         return PointResult(parameters=p.to_dict(), theory=summary, series=series, scalars=scalars,
                            counters=counters, extra={"gas_history": gas, "contact_model": setup.contact.as_dict()})
 

@@ -1,0 +1,172 @@
+"""Finite gases: the Fig. 7 tracer in exact hard disks across the gas size N (and tracers per gas K),
+against the finite-gas theory (granbrown/theory/finite_gas.py) and the equilibrium rule it replaces
+(docs/finite_gas.md).
+
+    granbrown study finite-gas --out docs/ [--replicas 600] [--sizes 60 100 200 400] [--alphas 0.9 0.8]
+
+One edmd run per (α, N, K), kept in RUNS/finite_gas/<tag> (resumed).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import theory
+from ..api import run_scene
+from ..engines.gas_tracers import finite_gas_factor
+from ..parameters import Parameters
+from ..results import write_rows
+from ..theory import finite_gas
+from .common import command, plt, prepare, write_page
+
+NAME = "finite-gas"
+#: how close the theory must come to count as holding, relative (the issue's 1 %)
+HOLDS = 0.01
+
+
+def add_arguments(parser):
+    parser.add_argument("--replicas", type=int, default=600, help="gases per point (default 600)")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[60, 100, 200, 400], help="gas sizes N, one tracer")
+    parser.add_argument("--alphas", type=float, nargs="+", default=[0.9, 0.8], help="tracer restitutions")
+    parser.add_argument("--many", nargs="*", default=[], metavar="N:K:REPLICAS",
+                        help="points with K tracers per gas of N disks, at alpha = 0.9 (e.g. 100:2:1500)")
+    parser.add_argument("--seed", type=int, default=21)
+
+
+def _run(runs, alpha, n, k, replicas, seed):
+    tag = f"a{alpha:g}_n{n}_k{k}_r{replicas}_s{seed}"
+    res = run_scene("fig7", out=Path(runs) / "finite_gas" / tag, resume=True, progress=False, report=False,
+                    overrides=[f"system.alpha={alpha}", f"edmd.gas_particles={n}", f"edmd.tracers={k}",
+                               f"edmd.replicas={replicas}", f"run.seed={seed}",
+                               'observe.quantities=["temperature_ratio", "msd"]'])
+    return res.points[0]
+
+
+def row_of(pt, alpha):
+    """The measured T∞/T_g and MSD(t*max) against the finite-gas theory and the equilibrium rule."""
+    p = Parameters(**pt.parameters)
+    pm = theory.at_epsilon(p, pt.scalars["epsilon_measured"])
+    share, k = pt.theory["momentum_share"], pt.theory["tracers_per_gas"]
+    T, dT = pt.scalar("temperature_ratio_plateau")
+    unbounded = theory.hcs_temperature_ratio(pm)
+    t_end = float(pt.series["t_star"][-1])
+    msd, dmsd = float(pt.series["msd_reduced"][-1]), float(pt.series["msd_reduced_stderr"][-1])
+    msd_unbounded = float(theory.msd_reduced(t_end, pm))
+    row = {"alpha": alpha, "N": pt.theory["gas_particles"], "K": k, "s": share, "Ks": k * share,
+           "replicas": pt.counters["replicas"], "trajectories": pt.counters["trajectories"],
+           "epsilon_measured": pt.scalars["epsilon_measured"], "T": T, "T_stderr": dT, "T_unbounded": unbounded,
+           "T_theory": unbounded * finite_gas_factor(pt, "temperature"),
+           "T_old": unbounded * finite_gas.equilibrium_share_factor("temperature", share, k),
+           "t_end": t_end, "msd": msd, "msd_stderr": dmsd, "msd_unbounded": msd_unbounded,
+           "msd_theory": msd_unbounded * float(finite_gas_factor(pt, "msd", [t_end])[0]),
+           "msd_old": msd_unbounded * finite_gas.equilibrium_share_factor("msd", share, k),
+           "wall_core_s": pt.counters["wall_s"]}
+    for q in ("T", "msd"):
+        for ref in ("theory", "old"):
+            row[f"{q}_{ref}_sigma"] = (row[q] - row[f"{q}_{ref}"]) / row[f"{q}_stderr"]
+    return row
+
+
+def figure(rows, path):
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    s = np.geomspace(min(r["s"] for r in rows) / 1.5, 0.6, 200)
+    for ax, (q, label) in zip(axes, (("T", "T∞/T_g ÷ unbounded gas's finite-Δ Sonine level"),
+                                     ("msd", "MSD(t* = 10) ÷ unbounded gas's Eq. (2.26)"))):
+        for alpha, color in ((0.9, "C0"), (0.8, "C3")):
+            rs = [r for r in rows if r["alpha"] == alpha and r["K"] == 1]
+            if not rs:
+                continue
+            x = np.array([r["s"] for r in rs])
+            ref = np.array([r[f"{q}_unbounded"] for r in rs])
+            ax.errorbar(x, [r[q] for r in rs] / ref, yerr=[r[f"{q}_stderr"] for r in rs] / ref, fmt="o", ms=5,
+                        capsize=3, color=color, label=f"edmd, one tracer, α = {alpha:g}")
+            p = theory.at_epsilon(Parameters(2, 0.02, alpha, 0.99), float(np.mean([r["epsilon_measured"] for r in rs])))
+            curve = [finite_gas.correction("temperature", p, v, 1) if q == "T" else
+                     finite_gas.correction("msd", p, v, 1, [10.0])[0] for v in s]
+            ax.plot(s, curve, "-", color=color, lw=1.2, label=f"finite-gas theory, α = {alpha:g}")
+        many = [r for r in rows if r["K"] > 1]
+        for r in many:
+            ref = r[f"{q}_unbounded"]
+            ax.errorbar([r["s"]], [r[q] / ref], yerr=[r[f"{q}_stderr"] / ref], fmt="s", ms=5, capsize=3, color="C2",
+                        label=f"edmd, K = {r['K']} per gas of {r['N']}, α = {r['alpha']:g}")
+            ax.plot([r["s"]], [r[f"{q}_theory"] / ref], "x", color="C2", ms=8, mew=2,
+                    label=f"finite-gas theory, K = {r['K']}")
+        old = [finite_gas.equilibrium_share_factor("temperature" if q == "T" else "msd", v, 1) for v in s]
+        ax.plot(s, old, "k--", lw=1, label="equilibrium rule (1 − s)" + ("" if q == "T" else "²"))
+        ax.set(xscale="log", xlabel="s = M/M_tot (one tracer's share of the mass)", ylabel=label)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle("The Fig. 7 tracer (Δ = 0.02, α_g = 0.99, nσ² = 1.32×10⁻³) in finite gases of exact hard disks")
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def _holds(rows):
+    """The largest s (one tracer) up to which every point agrees with the theory to HOLDS within 2σ."""
+    ok = [r for r in sorted(rows, key=lambda r: r["s"]) if r["K"] == 1]
+    best = None
+    for r in ok:
+        if abs(r["T"] / r["T_theory"] - 1) - 2 * r["T_stderr"] / r["T_theory"] > HOLDS:
+            break
+        best = r["s"]
+    return best
+
+
+def run(args):
+    runs, out = prepare(args)
+    rows = []
+    for alpha in args.alphas:
+        for n in args.sizes:
+            rows.append(row_of(_run(runs, alpha, n, 1, args.replicas, args.seed), alpha))
+            print(_line(rows[-1]), flush=True)
+    for spec in args.many:
+        n, k, replicas = (int(v) for v in spec.split(":"))
+        rows.append(row_of(_run(runs, 0.9, n, k, replicas, args.seed), 0.9))
+        print(_line(rows[-1]), flush=True)
+    write_rows(rows, out / "finite_gas.csv")
+    figure(rows, out / "finite_gas.png")
+    head = ("| α | N | K | s | K s | trajectories | ε measured | T∞/T_g edmd | finite-gas theory | σ | "
+            "equilibrium rule | σ | MSD(t*max) edmd | finite-gas theory (FP) | σ | equilibrium rule | σ |")
+    lines = ["# Finite gases: the tracers' share of the momentum, measured", "",
+             f"Regenerate: `{command(NAME, *_options(args))}` ({sum(r['wall_core_s'] for r in rows) / 3600:.2f} "
+             "core-hours of edmd). The theory is docs/theory.md §7; every level at the run's measured ε. T∞/T_g "
+             "against the finite-Δ Sonine level of the finite gas, the MSD against the finite gas's Fokker–Planck "
+             "curve (Eq. (2.26) for the unbounded gas, which the DSMC exceeds by an O(Δ) 0.8 %, docs/many_tracers.md). "
+             "Errors are one standard error; σ = (edmd − reference)/error.", "", head,
+             "|" + "---|" * (head.count("|") - 1)]
+    for r in rows:
+        lines.append(f"| {r['alpha']:g} | {r['N']} | {r['K']} | {r['s']:.4f} | {r['Ks']:.3f} | {r['trajectories']} | "
+                     f"{r['epsilon_measured']:.4f} | {r['T']:.4f} ± {r['T_stderr']:.4f} | {r['T_theory']:.4f} | "
+                     f"{r['T_theory_sigma']:+.1f} | {r['T_old']:.4f} | {r['T_old_sigma']:+.1f} | "
+                     f"{r['msd']:.3f} ± {r['msd_stderr']:.3f} | {r['msd_theory']:.3f} | {r['msd_theory_sigma']:+.1f} | "
+                     f"{r['msd_old']:.3f} | {r['msd_old_sigma']:+.1f} |")
+    z = [r["T_theory_sigma"] for r in rows] + [r["msd_theory_sigma"] for r in rows]
+    zo = [r["T_old_sigma"] for r in rows] + [r["msd_old_sigma"] for r in rows]
+    holds = _holds(rows)
+    lines += ["", f"Against the finite-gas theory the {len(z)} comparisons have χ² = {sum(v * v for v in z):.1f} "
+              f"(largest |σ| {max(map(abs, z)):.1f}); against the equilibrium rule χ² = {sum(v * v for v in zo):.1f} "
+              f"(largest |σ| {max(map(abs, zo)):.1f}).",
+              "", (f"Where it holds: every one-tracer point up to s = {holds:.3g} agrees with the theory's T∞/T_g to "
+                   f"{100 * HOLDS:g} % within 2σ (the errors here are {100 * min(r['T_stderr'] / r['T'] for r in rows):.1f}–"
+                   f"{100 * max(r['T_stderr'] / r['T'] for r in rows):.1f} %, so a 1 % certificate needs errors below "
+                   "0.5 %, which these runs do not reach)." if holds else
+                   "No point agrees to 1 % within 2σ at these errors."),
+              "", "![finite gases](finite_gas.png)", "", "Data: [finite_gas.csv](finite_gas.csv)."]
+    write_page(out / "finite_gas.md", lines)
+    print("\n".join(lines))
+
+
+def _options(args):
+    opts = [f"--replicas {args.replicas}", "--sizes " + " ".join(map(str, args.sizes)),
+            "--alphas " + " ".join(f"{a:g}" for a in args.alphas)]
+    return opts + (["--many " + " ".join(args.many)] if args.many else [])
+
+
+def _line(r):
+    return (f"alpha {r['alpha']:g} N {r['N']} K {r['K']} s {r['s']:.4f}: T {r['T']:.4f} ± {r['T_stderr']:.4f} "
+            f"theory {r['T_theory']:.4f} ({r['T_theory_sigma']:+.1f} σ; old {r['T_old_sigma']:+.1f} σ), "
+            f"MSD {r['msd']:.3f} ± {r['msd_stderr']:.3f} theory {r['msd_theory']:.3f} ({r['msd_theory_sigma']:+.1f} σ; "
+            f"old {r['msd_old_sigma']:+.1f} σ) [{r['wall_core_s']:.0f} core-s]" + ("" if math.isfinite(r["T"]) else ""))
