@@ -10,6 +10,7 @@ import pytest
 from conftest import Z, run_points, scene_dict
 from granbrown import theory
 from granbrown.engines.edmd import kernel as K, replica as R
+from granbrown.engines.gas_tracers import finite_gas_factor
 from granbrown.engines.edmd.layout import MASS, V
 from granbrown.errors import InelasticCollapseError, SceneError, SimulationError
 from granbrown.parameters import Parameters
@@ -182,19 +183,21 @@ def fig7_dsmc(tmp_path_factory):
 
 @pytest.mark.crossval
 def test_tracer_agrees_with_dsmc_at_the_fig7_point(fig7_small, fig7_dsmc):
-    """Within 4σ, plus the finite gas's momentum constraint (a tracer of mass share s has its
-    ⟨Mv²⟩ lowered by the fraction s in equilibrium: 10 % here, 1.6 % at the paper's size)."""
+    """Within 4σ of the DSMC of the unbounded gas times the finite-gas theory (a 400-disk gas: each
+    tracer holds s = 10 % of the mass), the plateau and every late MSD frame."""
     md, _, _ = fig7_small
     assert md.scalars["hcs_ok"] and md.counters["trajectories"] == 120
     share = md.scalars["momentum_share"]
     assert share == pytest.approx(50 / (398 + 100))
     a, ea = md.scalar("temperature_ratio_plateau")
     b, eb = fig7_dsmc.scalar("temperature_ratio_plateau")
-    assert abs(a - b) < Z * math.hypot(ea, eb) + share * b, (a, ea, b, eb)
+    f = finite_gas_factor(md, "temperature")
+    assert abs(a - f * b) < Z * math.hypot(ea, f * eb), (a, ea, b, eb, f)
     late = md.series["t_star"] > 5
-    d = md.series["msd_reduced"][late] - fig7_dsmc.series["msd_reduced"][late]
-    e = np.hypot(md.series["msd_reduced_stderr"][late], fig7_dsmc.series["msd_reduced_stderr"][late])
-    assert np.all(np.abs(d) < Z * e + share * fig7_dsmc.series["msd_reduced"][late])
+    f = finite_gas_factor(md, "msd", md.series["t_star"][late])
+    d = md.series["msd_reduced"][late] - f * fig7_dsmc.series["msd_reduced"][late]
+    e = np.hypot(md.series["msd_reduced_stderr"][late], f * fig7_dsmc.series["msd_reduced_stderr"][late])
+    assert np.all(np.abs(d) < Z * e), (d, e)
     assert md.scalars["max_overlap"] < 1e-9
 
 

@@ -11,7 +11,7 @@ from granbrown import theory
 from granbrown.engines.edmd import kernel as K, replica as R
 from granbrown.engines.edmd.engine import LOCAL_FLOW_NOISE_MAX, local_flow_noise
 from granbrown.engines.edmd.layout import MASS, TRACER, V
-from granbrown.engines.gas_tracers import EPSILON_RESOLUTION, without_momentum_share
+from granbrown.engines.gas_tracers import EPSILON_RESOLUTION, finite_gas_factor
 from granbrown.parameters import Parameters
 from granbrown.theory.hydrodynamics import number_density
 
@@ -54,11 +54,12 @@ def _long_run(tmp_path, t_star_max, replicas, samples, seed):
 
 
 def _against_theory(pt):
-    """(T∞/T_g with the momentum share divided out, its error, the theory at the measured ε and its
-    error from the ε fit's standard error)."""
+    """(T∞/T_g, its error, the theory of the finite gas at the measured ε and its error from the ε
+    fit's standard error)."""
     sc = pt.scalars
     assert sc["epsilon_source"] == "measured" and sc["epsilon_measured"] == sc["epsilon_fit"]
-    T, dT = without_momentum_share(pt, "temperature", *pt.scalar("temperature_ratio_plateau"))
+    T, dT = pt.scalar("temperature_ratio_plateau")
+    T, dT = T / finite_gas_factor(pt, "temperature"), dT / finite_gas_factor(pt, "temperature")
     p = Parameters(**pt.parameters)
     eps, err = sc["epsilon_fit"], sc["epsilon_fit_stderr"]
     ref = theory.summarize(theory.at_epsilon(p, eps))["temperature_ratio_sonine"]
@@ -87,7 +88,7 @@ def _check_long(pt, t_star_max):
 
 
 def test_tracer_temperature_at_t_star_1000_against_the_theory(tmp_path):
-    """t* = 10³ (T_g falls by e^870): T∞/T_g ÷ (1 − momentum share) against the finite-Δ Sonine
+    """t* = 10³ (T_g falls by e^870): T∞/T_g against the finite gas's finite-Δ Sonine
     theory at the measured ε, 4σ of the combined error (the tracer's, over 4 × 2 trajectories of
     500 late frames, one per unit t*, and the theory's from the ε fit)."""
     pt = _long_run(tmp_path, 1000.0, replicas=4, samples=1000, seed=1)

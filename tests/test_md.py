@@ -14,7 +14,7 @@ from analysis.dumps import read_thermo
 from conftest import Z, dump_frames, requires_lammps, run_points
 from granbrown import plan as pl, scene as sc, theory
 from granbrown.engines.md import fidelity, names, stages
-from granbrown.engines.gas_tracers import BACKFLOW_WARN, without_momentum_share
+from granbrown.engines.gas_tracers import BACKFLOW_WARN, finite_gas_factor
 from granbrown.engines.md.lammps_loader import new_lammps
 from granbrown.errors import MDError, SceneError
 from granbrown.parameters import Parameters
@@ -153,13 +153,15 @@ def test_tracer_temperature_relaxes_to_theory(tracer_run):
     # theory at the ε the run measured (its tracers and soft contacts included)
     p = Parameters(**r.parameters)
     pm = theory.at_epsilon(p, sc_["epsilon_measured"])
-    T, dT = without_momentum_share(r, "temperature", *r.scalar("temperature_ratio_plateau"))
-    assert abs(T - fm.hcs_temperature_ratio(pm, "sonine")) < Z * dT
+    # at the run's own finite gas (theory/finite_gas.py)
+    T, dT = r.scalar("temperature_ratio_plateau")
+    ref = fm.hcs_temperature_ratio(pm, "sonine") * finite_gas_factor(r, "temperature")
+    assert ref == pytest.approx(r.theory["temperature_ratio_sonine_finite_gas"], rel=1e-12)
+    assert abs(T - ref) < Z * dT
     # the whole relaxation, not only the plateau, within 4σ of the finite-Δ theory
-    ref = fm.temperature_ratio_relaxation(s["t_star"], pm, "sonine")
-    T, dT = without_momentum_share(r, "temperature", np.asarray(s["temperature_ratio"]),
-                                   np.asarray(s["temperature_ratio_stderr"]))
-    assert np.all(np.abs(T - ref) < Z * dT)
+    t = np.asarray(s["t_star"])
+    ref = fm.temperature_ratio_relaxation(t, pm, "sonine") * finite_gas_factor(r, "temperature_t", t)
+    assert np.all(np.abs(np.asarray(s["temperature_ratio"]) - ref) < Z * np.asarray(s["temperature_ratio_stderr"]))
 
 
 def test_msd_ballistic_then_diffusive(tracer_run):
@@ -168,7 +170,7 @@ def test_msd_ballistic_then_diffusive(tracer_run):
     msd, err = np.asarray(r.series["msd_reduced"]), np.asarray(r.series["msd_reduced_stderr"])
     p = Parameters(**r.parameters)
     pm = theory.at_epsilon(p, r.scalars["epsilon_measured"])
-    ref = theory.msd_reduced(t, pm)
+    ref = theory.msd_reduced(t, pm) * finite_gas_factor(r, "msd", t)       # the run's own finite gas
     early, late = t < 0.1, t > 4
     # ballistic start: l*² ≈ dθt*²/2 (the tracer starts at T_g, θ = T_g/T_∞)
     assert np.all(np.abs(msd[early] - ref[early]) < Z * err[early])

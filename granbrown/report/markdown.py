@@ -43,7 +43,7 @@ def comparison_rows(results):
                 continue
             err = pt["scalars"].get(key + "_stderr")
             for ref_key in refs:
-                ref_key, ref = comparable_level(pt["theory"], ref_key)
+                ref_key, ref = comparable_level(pt, ref_key)
                 if ref is None:
                     continue
                 dev = (value - ref) / err if err else None
@@ -51,12 +51,12 @@ def comparison_rows(results):
     return rows
 
 
-def comparable_level(theory_, key):
-    """(key, value) of the theory level a point's results are comparable with: a finite gas's own
-    (key + "_finite_gas") where the point has one, never the unbounded gas's level then."""
-    if "momentum_share" in theory_:
+def comparable_level(pt, key):
+    """(key, value) of the theory level a point's results are comparable with: a simulated finite
+    gas's own (key + "_finite_gas"), never the unbounded gas's level then."""
+    if "momentum_share" in (pt.get("scalars") or {}):
         key = key + "_finite_gas"
-    return key, theory_.get(key)
+    return key, pt["theory"].get(key)
 
 
 def result_notes(results):

@@ -1,4 +1,4 @@
-"""A finite gas: K tracers of mass M among N − K gas particles, total momentum zero (docs/theory.md §7).
+"""A finite gas: K tracers of mass M among N − K gas particles, total momentum zero (docs/theory.md §5.6).
 
 The gas's centre-of-mass velocity is U = −(M/M_g) Σ V_j, so a tracer's friction acts on V_i − U.
 Of the K tracer modes, the K − 1 relative ones relax as in an unbounded gas; the collective one

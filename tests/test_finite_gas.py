@@ -1,0 +1,105 @@
+"""The finite gas (granbrown/theory/finite_gas.py): its limits, the linear Langevin model it solves
+(checked here by an independent matrix solution), its domain, and exact hard disks against it."""
+import numpy as np
+import pytest
+from scipy.integrate import quad_vec
+from scipy.linalg import expm, solve_continuous_lyapunov
+
+from granbrown import theory
+from granbrown.errors import DomainError, ParameterError
+from granbrown.parameters import Parameters
+from granbrown.theory import finite_gas as fg
+
+FIG7 = Parameters(dimension=2, mass_ratio=0.02, alpha=0.9, alpha_g=0.99, solid_fraction=1.0383e-3)
+
+
+def _langevin(eps, share, tracers, a):
+    """(drift A, stationary covariance C) of the rescaled velocities c_i = V_i/(T_g/M)^½ in τ = ∫aγ_e dt:
+    dc = −A c dτ + (2a)^½ dW with A = (1 − ε) I + r 11ᵀ, r = M/M_g = s/(1 − K s): the friction on
+    V_i − U, U = −r Σ V_j the gas's centre-of-mass velocity."""
+    r = share / (1 - tracers * share)
+    A = (1 - eps) * np.eye(tracers) + r * np.ones((tracers, tracers))
+    return A, solve_continuous_lyapunov(A, 2 * a * np.eye(tracers))
+
+
+@pytest.mark.parametrize("tracers, share", [(1, 0.336), (2, 0.25), (10, 0.0847), (150, 0.00482)])
+def test_levels_are_the_langevin_model_s(tracers, share):
+    p = theory.at_epsilon(FIG7, 0.21)
+    eps = theory.epsilon(p)
+    A, C = _langevin(eps, share, tracers, p.a)
+    assert fg.temperature_level(p, share, tracers, "fp") == pytest.approx(C[0, 0], rel=1e-10)
+    D = np.linalg.solve(A, C)                         # ∫ e^{−Au} C du: the long-time diffusion matrix
+    assert fg.diffusion_factor(p, share, tracers) == pytest.approx(D[0, 0] / (p.a / (1 - eps) ** 2), rel=1e-10)
+
+
+@pytest.mark.parametrize("tracers, share, ratio0", [(1, 0.336, 1.0), (3, 0.2, 1.0), (2, 0.25, 4.0)])
+def test_msd_and_relaxation_are_the_langevin_model_s(tracers, share, ratio0):
+    """The whole curves from the matrix solution: C(τ) = C + e^{−Aτ}(C₀ − C)e^{−Aτ} and the displacement
+    covariance 2∫₀^τ A⁻¹(I − e^{−A(τ−w)}) C(w) dw, against the closed forms in t* = (1 − ε)τ."""
+    p = theory.at_epsilon(FIG7, 0.21)
+    eps = theory.epsilon(p)
+    A, C = _langevin(eps, share, tracers, p.a)
+    C0 = ratio0 * np.eye(tracers)
+    cov = lambda w: C + expm(-A * w) @ (C0 - C) @ expm(-A * w)  # noqa: E731
+    A1, A0 = np.linalg.inv(A), 1 / (1 - eps)
+    unit = p.a / (1 - eps) ** 3          # the unbounded gas's long-time MSD slope per τ, in l*² per t*: d·1
+    for t_star in (0.05, 1.0, 6.0):
+        tau = t_star / (1 - eps)
+        assert fg.temperature_ratio([t_star], p, share, tracers, ratio0)[0] == pytest.approx(cov(tau)[0, 0], rel=1e-9)
+        m = quad_vec(lambda w: 2 * A1 @ (np.eye(tracers) - expm(-A * (tau - w))) @ cov(w), 0, tau, epsabs=0,
+                     epsrel=1e-11)[0][0, 0]
+        m0 = quad_vec(lambda w: np.array([2 * A0 * (1 - np.exp(-(1 - eps) * (tau - w)))
+                                          * (p.a * A0 + np.exp(-2 * (1 - eps) * w) * (ratio0 - p.a * A0))]),
+                      0, tau, epsabs=0, epsrel=1e-11)[0][0]
+        ratio = fg.correction("msd", p, share, tracers, [t_star], ratio0)[0]
+        assert ratio == pytest.approx(m / m0, rel=1e-8), t_star
+        assert unit > 0
+
+
+def test_no_share_gives_the_unbounded_gas_exactly():
+    t = np.array([0.0, 1e-3, 0.5, 3.0, 30.0])
+    for k in (1, 7):
+        assert fg.temperature_level(FIG7, 0.0, k, "sonine") == theory.hcs_temperature_ratio(FIG7, "sonine")
+        assert fg.temperature_level(FIG7, 0.0, k, "maxwell") == theory.hcs_temperature_ratio(FIG7, "maxwell")
+        assert fg.temperature_level(FIG7, 0.0, k, "fp") == theory.asymptotic_temperature_ratio(FIG7)
+        np.testing.assert_array_equal(fg.msd_reduced(t, FIG7, 0.0, k, 2.0), theory.msd_reduced(t, FIG7, 2.0))
+        np.testing.assert_array_equal(fg.temperature_ratio(t, FIG7, 0.0, k, 2.0), theory.temperature_ratio(t, FIG7, 2.0))
+        assert fg.diffusion_factor(FIG7, 0.0, k) == 1.0
+
+
+@pytest.mark.parametrize("tracers, share", [(1, 0.3), (4, 0.1), (40, 0.02)])
+def test_elastic_gas_gives_the_equilibrium_rule(tracers, share):
+    """ε = 0 (an elastic gas) and an elastic tracer: the equilibrium factors (1 − s) on T and
+    (1 − s)² + (K − 1)s² on D*, exactly (the rule this theory replaces)."""
+    p = Parameters(dimension=2, mass_ratio=0.02, alpha=1.0, alpha_g=1.0)
+    assert fg.temperature_level(p, share, tracers, "fp") == pytest.approx(1 - share, rel=1e-13)
+    assert fg.diffusion_factor(p, share, tracers) == pytest.approx(
+        fg.equilibrium_share_factor("msd", share, tracers), rel=1e-13)
+    # with one tracer, T/T_g = (1 − s) a at any α for ε = 0
+    assert fg.temperature_level(p.replace(alpha=0.5), share, 1, "fp") == pytest.approx((1 - share) * 0.75, rel=1e-13)
+
+
+def test_one_tracer_is_a_lighter_tracer_in_an_unbounded_gas():
+    """K = 1, finite Δ: V − U is a tracer of mass M(1 − s(1 + Δ)) (the same collision rule), and V = (1 − s)(V − U)."""
+    share = 0.3
+    q = 1 - share * (1 + FIG7.mass_ratio)
+    light = FIG7.replace(mass_ratio=FIG7.mass_ratio / q)
+    expected = (1 - share) ** 2 / q * theory.hcs_temperature_ratio(light)
+    assert fg.temperature_level(FIG7, share, 1) == pytest.approx(expected, rel=1e-12)
+
+
+def test_momentum_share_and_its_domain():
+    assert fg.momentum_share(0.02, 3025, 1) == pytest.approx(50 / (3024 + 50))
+    with pytest.raises(ParameterError, match="gas_particles"):
+        fg.momentum_share(0.02, 5, 5)
+    with pytest.raises(ParameterError, match="tracers"):
+        fg.momentum_share(0.02, 100, 0)
+    with pytest.raises(ParameterError, match="momentum_share"):
+        fg.temperature_level(FIG7, 0.5, 2)
+    # a collective mode that would not relax: epsilon (1 - K s) >= 1 (finite-Delta levels exist for eps >= 1)
+    hot = FIG7.replace(alpha_g=0.5)
+    assert theory.epsilon(hot) > 1
+    with pytest.raises(DomainError, match=r"epsilon \(1 - K s\) < 1"):
+        fg.temperature_level(hot, 0.01, 1)
+    with pytest.raises(DomainError, match="epsilon < 1"):
+        fg.temperature_level(hot, 0.01, 1, "fp")
