@@ -11,6 +11,7 @@ from restarts. Without velocities in the dumps the MSD is still computed, and
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 
@@ -40,6 +41,7 @@ class TracerEnsemble:
         self.results = {}
 
     def run(self):
+        _refuse_repeated_files(self.runs)
         trajs = [read_dump(run, self.dt, self.atom_type, reader=self.reader, unwrap=self.unwrap) for run in self.runs]
         steps = trajs[0].steps
         for t in trajs:
@@ -51,6 +53,8 @@ class TracerEnsemble:
                 hint = ("; if the files are one run continued from a restart, give them as one run (--continued)"
                         if t.steps[0] > steps[-1] or steps[0] > t.steps[-1] else "")
                 raise DumpError(f"{t.path}: its frames (steps) differ from those of {trajs[0].path}{hint}")
+        _refuse_copies(trajs)
+        _refuse_mixed_dimensions(trajs)
         d = self.dimension or infer_dimension(trajs[0])
         if d not in (2, 3):
             raise DumpError(f"dimension must be 2 or 3; got {d}")
@@ -130,3 +134,45 @@ def _tg_column(th, path):
     if column is None:
         raise DumpError(f"{path}: no gas temperature column (have {', '.join(th)})")
     return column
+
+
+def _refuse_repeated_files(runs):
+    """One file given twice (by any path to it) would count its trajectories twice."""
+    seen = {}
+    for path in (p for run in runs for p in run):
+        try:
+            key = os.stat(path)
+        except OSError:
+            continue                       # read_dump says what is wrong with it
+        key = (key.st_dev, key.st_ino)
+        if key in seen:
+            also = "" if str(path) == str(seen[key]) else f" (also as {seen[key]})"
+            raise DumpError(f"{path}: the same dump file given twice{also}; give each file once (twice, its "
+                            "trajectories would count as independent ones and the errors would be too small)")
+        seen[key] = path
+
+
+def _refuse_copies(trajs):
+    """Two replicas with identical frames are one run copied: not independent trajectories."""
+    if len(trajs) < 2:
+        return
+    seen = {}
+    for t in trajs:
+        digest = hashlib.blake2b()
+        for array in (t.ids, t.positions, t.velocities):
+            if array is not None:
+                digest.update(np.ascontiguousarray(array))        # no copy when contiguous
+        digest = digest.digest()
+        if digest in seen:
+            raise DumpError(f"{seen[digest]} and {t.path} hold the same trajectories (a copy of one run?); "
+                            "replicas must be independent runs")
+        seen[digest] = t.path
+
+
+def _refuse_mixed_dimensions(trajs):
+    """A 2D and a 3D replica: one of them would lose its z motion or gain a zero z."""
+    dims = [infer_dimension(t) for t in trajs]
+    if len(set(dims)) > 1:
+        flat, deep = trajs[dims.index(2)], trajs[dims.index(3)]
+        raise DumpError(f"{flat.path} is 2D (z and vz constant) but {deep.path} is 3D: replicas of different "
+                        "dimension are not one ensemble; analyze them separately")
