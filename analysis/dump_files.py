@@ -74,6 +74,9 @@ def read_layout(path) -> Layout:
     try:
         with open_stream(path) as fh:
             raw = [fh.readline(4096) for _ in range(16)]
+    except EOFError:
+        raise DumpError(f"{path}: the compressed stream ends early, before its first frame's header (a dump cut "
+                        "short, or still being written)") from None
     except STREAM_ERRORS as err:
         raise DumpError(f"{path}: the compressed stream cannot be read ({err})") from None
     try:
@@ -106,30 +109,38 @@ def read_layout(path) -> Layout:
                   columns=tuple(lines[items["ATOMS"]].split()[2:]))
 
 
-def frame_chunks(path, size=1 << 25):
+def frame_chunks(path, size=1 << 25, cut=None):
     """The decompressed dump in blocks of about `size` bytes, each ending where a frame begins
     (the last block ends at the end of the file). A compressed stream cut short (a dump still
-    being written) gives the frames before the cut, with a warning."""
+    being written) gives everything that decodes before the cut, and appends the path to the
+    list `cut` (or warns, without one)."""
     marker = b"\nITEM: TIMESTEP"
     rest, pieces, held = b"", [], 0
     try:
         with open_stream(path) as fh:
-            # small reads: a stream that ends early loses at most the last one
-            while piece := fh.read(min(size, 1 << 16)):
+            # read1: one decompression call at a time, so a stream that ends early loses nothing
+            # that decoded before the cut (read() drops what it held when the end comes mid-call)
+            while piece := fh.read1(min(size, 1 << 16)):
                 pieces.append(piece)
                 held += len(piece)
                 if held < size:
                     continue
                 data = b"".join([rest, *pieces])
                 pieces, held = [], 0
-                cut = data.rfind(marker)
-                if cut < 0:
+                at = data.rfind(marker)
+                if at < 0:
                     rest = data
                     continue
-                yield data[:cut + 1]
-                rest = data[cut + 1:]
+                yield data[:at + 1]
+                rest = data[at + 1:]
     except EOFError:
-        warnings.warn(f"{path}: the compressed stream ends early; the frames before the cut are kept")
+        if cut is None:
+            warnings.warn(f"{path}: the compressed stream ends early; the frames before the cut are kept")
+        else:
+            cut.append(str(path))
+        # a line the cut ends may hold a number cut short ("0.12" of "0.125"): it is not used
+        rest = b"".join([rest, *pieces])
+        rest, pieces = rest[:rest.rfind(b"\n") + 1], []
     except STREAM_ERRORS as err:
         raise DumpError(f"{path}: the compressed stream is damaged ({err})") from None
     rest = b"".join([rest, *pieces])

@@ -142,7 +142,8 @@ def _read_numpy(path, layout: Layout, conv, workers=None) -> Frames:
         workers = (os.cpu_count() or 1) if big and _parallel_safe() else 1
     # a plain file is cut into byte ranges each worker reads itself; a compressed one is
     # decompressed here, as one stream, and its blocks are sent to the workers
-    sources = frame_chunks(path, CHUNK_BYTES) if packed else _frame_ranges(path, CHUNK_BYTES)
+    cut = []                               # the path, once a compressed stream is found to end early
+    sources = frame_chunks(path, CHUNK_BYTES, cut) if packed else _frame_ranges(path, CHUNK_BYTES)
     if workers > 1:
         parts = []
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
@@ -154,7 +155,7 @@ def _read_numpy(path, layout: Layout, conv, workers=None) -> Frames:
             parts += [f.result() for f in pending]
     else:
         parts = [_parse_block(source, layout, conv) for source in sources]
-    return _join_blocks(path, layout, conv, parts)
+    return _join_blocks(path, layout, conv, parts, cut=bool(cut))
 
 
 def _frame_ranges(path, size):
@@ -256,7 +257,8 @@ def _row_of(message):
     return None
 
 
-def _join_blocks(path, layout, conv, parts) -> Frames:
+def _join_blocks(path, layout, conv, parts, cut=False) -> Frames:
+    """One file's frames from its parsed blocks; `cut`: its compressed stream ends early."""
     before = 0
     for k, part in enumerate(parts):
         if part["error"] is not None:
@@ -266,7 +268,13 @@ def _join_blocks(path, layout, conv, parts) -> Frames:
             raise DumpError(f"{path}: frame {before + part['frames']} does not have the {layout.n_atoms} atom "
                             "lines its header announces")
         before += part["frames"]
-    if parts and parts[-1]["leftover"]:
+    if cut:
+        if before == 0:
+            raise DumpError(f"{path}: the compressed stream ends early, before its first whole frame (a dump cut "
+                            "short, or still being written)")
+        warnings.warn(f"{path}: the compressed stream ends early (a dump cut short, or still being written); "
+                      f"kept the {before} whole frame{'s' if before > 1 else ''} before the cut")
+    elif parts and parts[-1]["leftover"]:
         if before == 0:
             raise DumpError(f"{path}: no complete frame (the first frame has {len(parts[-1]['leftover'])} of "
                             f"the {layout.lines_per_frame} lines its header announces)")
