@@ -186,16 +186,16 @@ def _parse_block(source, layout: Layout, conv):
             source = fh.read(end - start)
     part = _parse_chunk(source, layout, _columns(conv))
     if part["frames"]:
-        data, bounds = part.pop("data"), part.pop("bounds")
+        ids, data, bounds = part.pop("ids"), part.pop("data"), part.pop("bounds")
         lo, length = bounds[:, :, 0], bounds[:, :, 1] - bounds[:, :, 0]
         k, m = len(conv.position), len(conv.images or ())
-        images = data[:, :, 1 + k:1 + k + m] if m else None
-        part["positions"] = coordinates.unwrapped(data[:, :, 1:1 + k], images, lo, length, conv)
+        images = data[:, :, k:k + m] if m else None
+        part["positions"] = coordinates.unwrapped(data[:, :, :k], images, lo, length, conv)
         if conv.velocity:
             part["velocities"] = np.zeros(part["positions"].shape)
-            part["velocities"][..., :len(conv.velocity)] = data[:, :, 1 + k + m:]
-        part["ids"], part["length"] = data[0, :, 0].astype(np.int64), length
-        part["same_atoms"] = bool(np.all(data[:, :, 0] == data[:1, :, 0]))
+            part["velocities"][..., :len(conv.velocity)] = data[:, :, k + m:]
+        part["ids"], part["length"] = ids[0], length
+        part["same_atoms"] = bool(np.all(ids == ids[:1]))
     return part
 
 
@@ -230,20 +230,23 @@ def _parse_chunk(chunk, layout: Layout, usecols):
     atoms = []
     for k in range(complete):
         atoms += lines[k * block + h:(k + 1) * block]
+    # ids as integers (float64 would merge ids above 2^53, e.g. LAMMPS's largest, 2^63 - 1)
+    row_type = np.dtype([("id", np.int64), ("values", np.float64, (len(usecols) - 1,))])
     try:
-        data = np.loadtxt(atoms, usecols=usecols, ndmin=2)
+        table = np.loadtxt(atoms, usecols=usecols, dtype=row_type, ndmin=1)
     except ValueError as err:
         row = _row_of(str(err))
         if row is None:
             return {**out, "error": (0, f"or one after it has an unreadable atom line ({err})")}
         return {**out, "error": (row // n, f"has an unreadable atom line ({str(err).split(' at row')[0]}): "
                                            f"{atoms[row].decode(errors='replace')[:80]!r}")}
-    data = data.reshape(complete, n, len(usecols))
-    ids = data[:, :, 0]
+    ids = table["id"].reshape(complete, n)
+    data = table["values"].reshape(complete, n, len(usecols) - 1)
     if np.any(ids != ids[:1]) or np.any(np.diff(ids[0]) < 0):      # atoms in their own order in each frame
         order = np.argsort(ids, axis=1, kind="stable")
+        ids = np.take_along_axis(ids, order, axis=1)
         data = np.take_along_axis(data, order[:, :, None], axis=1)
-    return {**out, "steps": steps, "bounds": bounds, "data": data, "frames": complete,
+    return {**out, "steps": steps, "bounds": bounds, "ids": ids, "data": data, "frames": complete,
             "first_frame": lines[h:block]}
 
 
@@ -296,7 +299,7 @@ def _types(atom_lines, conv, ids):
     """Atom types (as written: numbers or labels) of the first frame's atom lines, in the order of `ids`."""
     if conv.type is None:
         return np.full(ids.size, "1")
-    by_id = {int(float(f[conv.id])): f[conv.type].decode() for f in (line.split() for line in atom_lines)}
+    by_id = {int(f[conv.id]): f[conv.type].decode() for f in (line.split() for line in atom_lines)}
     return np.array([by_id[i] for i in ids.tolist()])
 
 
@@ -309,7 +312,7 @@ def _check_steps(path, steps):
 # ---- the MDAnalysis reader ---------------------------------------------------------------
 
 #: what MDAnalysis's LAMMPS dump reader raises for a file it cannot parse
-MDA_READ_ERRORS = (ValueError, OSError, IndexError, KeyError, EOFError)
+MDA_READ_ERRORS = (ValueError, OSError, IndexError, KeyError, EOFError, OverflowError)
 MDA_CONVENTION = {(False, False): "unwrapped", (True, False): "scaled_unwrapped", (False, True): "unscaled",
                   (True, True): "scaled"}
 
@@ -330,7 +333,7 @@ def _read_mdanalysis(path, conv) -> Frames:
             u = mda.Universe(str(path), format="LAMMPSDUMP", dt=1.0, lammps_coordinate_convention=
                              MDA_CONVENTION[(conv.scaled, conv.wrapped)], additional_columns=images)
     except MDA_READ_ERRORS as err:
-        raise DumpError(f"{path}: MDAnalysis cannot read it ({err})") from None
+        raise DumpError(f"{path}: MDAnalysis cannot read it ({err}); the numpy reader (the default) may") from None
     order = np.argsort(u.atoms.ids)
     steps, pos, img, vel, length = [], [], [], [], []
     n_frames = len(u.trajectory)
