@@ -19,7 +19,8 @@ import numpy as np
 
 from . import observables as obs
 from .errors import AnalysisError
-from .dumps import DumpError, infer_dimension, per_atom_samples, read_dump, read_thermo
+from .dumps import (DumpError, elapsed_steps, infer_dimension, per_atom_samples, read_dump, read_thermo,
+                    thermo_step_column)
 
 
 class TracerEnsemble:
@@ -61,7 +62,7 @@ class TracerEnsemble:
         mass = 1.0 if self.mass is None else float(self.mass)
         v2, r2 = per_atom_samples(trajs, d)
         counts = np.ones(r2.shape[0])
-        series = {"step": steps.tolist(), "time": (steps * self.dt).tolist()}
+        series = {"step": steps.tolist(), "time": trajs[0].times.tolist()}
         estimators = [("msd", {"r2": r2}, lambda m: m["r2"])]
         unavailable = {}
         if v2 is None:
@@ -78,37 +79,40 @@ class TracerEnsemble:
         th = tg = column = None
         if self.thermo:
             th = read_thermo(self.thermo)
-            column = self.gas_temperature_column or _tg_column(th, self.thermo)
+            step_key = thermo_step_column(list(th), self.thermo)
+            column = self.gas_temperature_column or _tg_column(th, step_key, self.thermo)
             if column not in th:
                 raise DumpError(f"{self.thermo}: no gas temperature column {column!r} (have {', '.join(th)})")
-            step_key = next(iter(th))
             have = th[step_key]
             if steps[0] < have.min() or steps[-1] > have.max():
-                raise DumpError(f"{self.thermo}: its steps ({have.min():g} to {have.max():g}) do not cover the dump's "
-                                f"({int(steps[0])} to {int(steps[-1])}); T_g would be extrapolated")
+                raise DumpError(f"{self.thermo}: its steps ({int(have.min())} to {int(have.max())}) do not cover the "
+                                f"dump's ({int(steps[0])} to {int(steps[-1])}); T_g would be extrapolated")
             if not np.all(np.isfinite(th[column])) or np.any(th[column] <= 0):
                 raise DumpError(f"{self.thermo}: column {column!r} has values that are not finite and > 0 "
                                 "(a gas temperature must be)")
-            tg = np.interp(steps, have, th[column])
+            have_clock = elapsed_steps(have, steps[0]) * self.dt     # on the dump's clock
+            tg = np.interp(trajs[0].times, have_clock, th[column])
             series["gas_temperature"] = tg.tolist()
         if self.thermo and v2 is not None:
             value, err = obs.jackknife({"v2": v2}, counts, lambda m: obs.temperature(m["v2"], mass, d) / tg)
             series["temperature_ratio"], series["temperature_ratio_stderr"] = value.tolist(), err.tolist()
         if self.time_origins_after is not None:
-            history = None if th is None else (th[next(iter(th))] * self.dt, th[column])
-            series.update(self._time_origin_msd(trajs, steps, d, history))
+            history = None if th is None else (have_clock, th[column])
+            series.update(self._time_origin_msd(trajs, d, history))
         self.results = {"dumps": self.dumps, "dimension": d, "mass": mass, "mass_given": self.mass is not None,
                         "trajectories": int(r2.shape[0]), "frames": int(steps.shape[0]), "dt": self.dt,
+                        "first_step": int(steps[0]),
                         "unavailable": unavailable, "series": series}
         return self
 
-    def _time_origin_msd(self, trajs, steps, d, history):
-        """MSD against lag, averaged over the time origins after `time_origins_after`.
+    def _time_origin_msd(self, trajs, d, history):
+        """MSD against lag, averaged over the time origins after `time_origins_after` (a time
+        since the first frame, as the series' "time").
 
         Valid only where the displacements are stationary: the frames used must be equally
         spaced in collision-count time, ∫(T_g/T_g(t₀))^½ dt (= time at constant T_g, e.g. a
         rescaled HCS); lags are given in that clock."""
-        times = steps * self.dt
+        times = trajs[0].times
         use = times >= self.time_origins_after
         if use.sum() < 3:
             raise DumpError(f"time origins after t = {self.time_origins_after}: only {int(use.sum())} frame(s) "
@@ -129,8 +133,9 @@ class TracerEnsemble:
                 "msd_time_origins_stderr": err.tolist()}
 
 
-def _tg_column(th, path):
-    column = next((k for k in th if k.lower().lstrip("vc_") in ("tg", "tgas") or "tg" in k.lower()), None)
+def _tg_column(th, step_key, path):
+    column = next((k for k in th if k != step_key and (k.lower().lstrip("vc_") in ("tg", "tgas")
+                                                       or "tg" in k.lower())), None)
     if column is None:
         raise DumpError(f"{path}: no gas temperature column (have {', '.join(th)})")
     return column

@@ -32,7 +32,7 @@ from .errors import DumpError
 class Trajectory:
     path: str
     steps: np.ndarray        # (F,) time steps of the frames
-    times: np.ndarray        # (F,) steps·dt
+    times: np.ndarray        # (F,) (step − first step)·dt: the time since the first frame
     ids: np.ndarray          # (K,) atom ids, sorted
     types: np.ndarray        # (K,)
     positions: np.ndarray    # (F, K, 3) unwrapped, float64
@@ -62,6 +62,8 @@ class Frames:
 
 
 READERS = ("numpy", "mdanalysis")
+#: LAMMPS's largest step and atom id (its bigint)
+BIGINT_MAX = 2**63 - 1
 UNWRAP = (None, "nearest")
 
 
@@ -107,11 +109,18 @@ def to_trajectory(frames: Frames, dt, atom_type=None) -> Trajectory:
             positions, types, ids = positions[:, keep], types[keep], ids[keep]
             velocities = None if velocities is None else velocities[:, keep]
     with np.errstate(over="ignore"):
-        times = frames.steps * dt
+        times = elapsed_steps(frames.steps, frames.steps[0]) * dt
     if not np.all(np.isfinite(times)):
-        raise DumpError(f"{frames.path}: step {int(frames.steps[-1])} times dt = {dt!r} overflows float64")
+        raise DumpError(f"{frames.path}: {int(frames.steps[-1] - frames.steps[0])} steps times dt = {dt!r} "
+                        "overflows float64")
     return Trajectory(path=frames.path, steps=frames.steps, times=times, ids=ids, types=types,
                       positions=positions, velocities=velocities)
+
+
+def elapsed_steps(steps, origin):
+    """Steps since `origin`, as float64: the difference is taken in integers first, so steps near
+    2^63 (where float64 has a spacing of 1024 steps) keep their distinct times."""
+    return (np.asarray(steps, dtype=np.int64) - np.int64(origin)).astype(np.float64)
 
 
 # ---- the numpy reader --------------------------------------------------------------------
@@ -221,7 +230,11 @@ def _parse_chunk(chunk, layout: Layout, usecols):
     if complete == 0:
         return out
     try:
-        steps = np.array([int(lines[k * block + 1]) for k in range(complete)], dtype=np.int64)
+        steps = [int(lines[k * block + 1]) for k in range(complete)]
+        beyond = next((k for k, step in enumerate(steps) if not 0 <= step <= BIGINT_MAX), None)
+        if beyond is not None:
+            return {**out, "error": (beyond, _outside_steps(steps[beyond]))}
+        steps = np.array(steps, dtype=np.int64)
         box = layout.box_line
         bounds = np.array([[line.split()[:2] for line in lines[k * block + box + 1:k * block + box + 4]]
                            for k in range(complete)], dtype=float)
@@ -248,6 +261,10 @@ def _parse_chunk(chunk, layout: Layout, usecols):
         data = np.take_along_axis(data, order[:, :, None], axis=1)
     return {**out, "steps": steps, "bounds": bounds, "ids": ids, "data": data, "frames": complete,
             "first_frame": lines[h:block]}
+
+
+def _outside_steps(step):
+    return f"has step {step}, outside LAMMPS's range of steps (0 to 2^63 - 1 = {BIGINT_MAX})"
 
 
 def _row_of(message):
@@ -352,6 +369,9 @@ def _read_mdanalysis(path, conv) -> Frames:
             img.append(np.column_stack([ts.data[c] for c in images])[order])
         if ts.has_velocities:
             vel.append(u.atoms.velocities[order].astype(np.float64))
+    beyond = next((k for k, step in enumerate(steps) if not 0 <= step <= BIGINT_MAX), None)
+    if beyond is not None:
+        raise DumpError(f"{path}: frame {beyond} {_outside_steps(steps[beyond])}")
     steps = np.asarray(steps, dtype=np.int64)
     _check_steps(path, steps)
     length, positions = np.asarray(length), np.asarray(pos)
@@ -445,8 +465,22 @@ def per_atom_samples(trajs, d: int):
     return v2, r2
 
 
+#: names of the step column of a thermo file, lower case (fix ave/time writes TimeStep)
+STEP_COLUMNS = ("timestep", "step")
+
+
+def thermo_step_column(names, path):
+    """The name of the step column among a thermo file's column names; a DumpError when none is."""
+    found = next((name for name in names if name.lower() in STEP_COLUMNS), None)
+    if found is None:
+        raise DumpError(f"{path}: its header names no step column (TimeStep or Step; have {', '.join(names)}); "
+                        "columns are read by the names in the header")
+    return found
+
+
 def read_thermo(path):
-    """A `fix ave/time` file → dict of columns (names from its second header line)."""
+    """A `fix ave/time` file → dict of columns by the names of its last header line; the step
+    column (TimeStep or Step, wherever it is) as int64, the others as float64."""
     path = Path(path)
     if not path.is_file():
         raise DumpError(f"{path}: no such thermo file")
@@ -458,14 +492,30 @@ def read_thermo(path):
     if not header or not header[-1].lstrip("# ").split():
         raise DumpError(f"{path}: no '# column names' header line (a fix ave/time file has one)")
     names = header[-1].lstrip("# ").split()
+    step = thermo_step_column(names, path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")           # an empty file: numpy warns, we say it below
-            data = np.loadtxt(path, comments="#", ndmin=2)
+            data = np.loadtxt(path, comments="#", ndmin=2, dtype=str)
     except ValueError as err:
         raise DumpError(f"{path}: not a table of numbers ({err})") from None
     if data.shape[0] == 0:
         raise DumpError(f"{path}: no rows of data under its header")
     if data.shape[1] != len(names):
         raise DumpError(f"{path}: {data.shape[1]} columns but header names {len(names)}")
-    return {name: data[:, i] for i, name in enumerate(names)}
+    columns = {}
+    for i, name in enumerate(names):
+        try:
+            columns[name] = _integers(data[:, i]) if name == step else data[:, i].astype(np.float64)
+        except ValueError as err:
+            raise DumpError(f"{path}: column {name} is not a column of {'integers' if name == step else 'numbers'} "
+                            f"({err})") from None
+    return columns
+
+
+def _integers(texts):
+    """int64 from integer literals, exactly (float64 would round steps above 2^53)."""
+    values = [int(t) for t in texts]
+    if any(not 0 <= v <= BIGINT_MAX for v in values):
+        raise ValueError(f"a step outside 0 to 2^63 - 1: {next(v for v in values if not 0 <= v <= BIGINT_MAX)}")
+    return np.array(values, dtype=np.int64)

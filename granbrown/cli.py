@@ -211,12 +211,13 @@ def build_parser():
                                              "pieces with --continued); positions as xu, xsu, x or xs with ix iy iz")
     an.add_argument("--dt", type=float, required=True, help="the run's time step")
     an.add_argument("--tracer-type", help="atom type of the tracers (default: all atoms)")
-    an.add_argument("--thermo", help="fix ave/time file with the gas temperature, for T/T_g")
+    an.add_argument("--thermo", help="fix ave/time file with the gas temperature, for T/T_g (columns by the names "
+                                     "in its header: TimeStep or Step, and v_Tg or another *tg* column)")
     an.add_argument("--mass", type=float, help="tracer mass (dumps do not carry it)")
     an.add_argument("--dimension", type=int, help="2 or 3 (default: 2 when z and vz are constant)")
     an.add_argument("--time-origins", type=float, metavar="T0",
-                    help="also average the MSD over time origins after time T0, where the tracer is stationary "
-                         "(frames equally spaced in collision-count time)")
+                    help="also average the MSD over time origins after time T0 (since the first frame), where "
+                         "the tracer is stationary (frames equally spaced in collision-count time)")
     an.add_argument("--continued", action="store_true",
                     help="the dumps are one run continued from restarts: frames merged by time step")
     an.add_argument("--unwrap", choices=["nearest"],
