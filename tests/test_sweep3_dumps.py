@@ -7,6 +7,7 @@ import json
 import lzma
 import os
 import warnings
+import zlib
 
 import numpy as np
 import pytest
@@ -144,19 +145,28 @@ def test_steps_near_2_63_with_a_thermo_file_and_time_origins(tmp_path):
     steps = [start + 10 * k for k in range(31)]
     pos, vel = _motion(7, frames=31)
     dump = _dump(tmp_path / "late.dump", steps, pos, vel)
-    thermo = tmp_path / "late.dat"
-    thermo.write_text("# Time-averaged data\n# TimeStep v_Tg\n"
-                      + "".join(f"{start + 5 * k} {1 + 0.001 * k}\n" for k in range(61)))
-    s = TracerEnsemble([dump], 0.001, thermo=thermo, time_origins_after=0.0).run().results["series"]
+
+    def thermo(name, tg):
+        path = tmp_path / name
+        path.write_text("# Time-averaged data\n# TimeStep v_Tg\n"
+                        + "".join(f"{start + 5 * k} {tg(k):.17g}\n" for k in range(61)))
+        return path
+
+    cooling = thermo("cooling.dat", lambda k: 1 + 0.001 * k)
+    s = TracerEnsemble([dump], 0.001, thermo=cooling).run().results["series"]
     np.testing.assert_allclose(s["gas_temperature"], 1 + 0.002 * np.arange(31), rtol=1e-12)
+    assert read_thermo(cooling)["TimeStep"][-1] == BIGINT                # read as an integer
+    steady = thermo("steady.dat", lambda k: 1.0)
+    s = TracerEnsemble([dump], 0.001, thermo=steady, time_origins_after=0.1).run().results["series"]
     assert len(set(s["time"])) == 31 and s["time"][1] == 0.01
     assert s["lag"][:3] == pytest.approx([0.0, 0.01, 0.02], rel=1e-9)
-    assert read_thermo(thermo)["TimeStep"][-1] == BIGINT                # read as an integer
+    assert len(s["lag"]) == 21                                          # origins from t = 0.1 on
 
 
-def test_a_step_beyond_the_bigint_maximum_is_one_line(tmp_path, capsys):
+@pytest.mark.parametrize("reader", ["numpy", "mdanalysis"])
+def test_a_step_beyond_the_bigint_maximum_is_one_line(tmp_path, capsys, reader):
     dump = _dump(tmp_path / "beyond.dump", [BIGINT - 10, BIGINT + 1], *_motion(8, frames=2))
-    _one_line_error(capsys, _analyze([dump], tmp_path / "an"), "beyond.dump", str(BIGINT + 1))
+    _one_line_error(capsys, _analyze([dump], tmp_path / "an", "--reader", reader), "beyond.dump", str(BIGINT + 1))
 
 
 # ---- atom ids at the bigint maximum ---------------------------------------------------------------
@@ -217,7 +227,7 @@ def test_a_thermo_file_without_a_step_column_says_which_column_is_missing(tmp_pa
     grid = range(0, 40, 5)
     nameless = _thermo(tmp_path / "nameless.dat", "v_Tg c_ke", [("1", str(s)) for s in grid])
     line = _one_line_error(capsys, _analyze([dump], tmp_path / "a", "--thermo", str(nameless)),
-                           "nameless.dat", "TimeStep", "v_Tg c_ke")
+                           "nameless.dat", "TimeStep", "v_Tg, c_ke")
     assert "do not cover" not in line
     # other spellings of the step column and extra columns in any order
     other = _thermo(tmp_path / "other.dat", "c_ke v_Tg Step", [("3", "1", str(s)) for s in grid])
@@ -246,13 +256,43 @@ def test_a_compressed_dump_cut_short_keeps_what_decodes(tmp_path, capsys, kind, 
     assert complete == plain.read_bytes()
 
 
-def test_the_gzip_dump_of_the_issue_decodes_3_frames(tmp_path):
-    plain = write_dump(tmp_path / "five.dump", [0, 10, 20, 30, 40], *_motion(14, frames=5))
+def _whole_frames(text, lines_per_frame):
+    """Frames of a decoded prefix whose every line ends with a newline (a line the cut ends may be short)."""
+    return text[:text.rfind(b"\n") + 1].count(b"\n") // lines_per_frame
+
+
+def test_a_small_gzip_dump_cut_at_two_thirds_keeps_its_3_whole_frames(tmp_path, capsys):
+    plain = write_dump(tmp_path / "six.dump", list(range(0, 60, 10)), *_motion(14, frames=6))
     packed = gzip.compress(plain.read_bytes())
     cut = tmp_path / "cut.dump.gz"
     cut.write_bytes(packed[:2 * len(packed) // 3])
-    with pytest.warns(UserWarning, match="ends early"):
-        assert read_dump(cut, 0.001).n_frames == 3
+    decoded = zlib.decompressobj(wbits=31).decompress(cut.read_bytes())
+    assert _whole_frames(decoded, 9 + 3) == 3                 # what decodes, independently of the reader
+    with pytest.warns(UserWarning, match="ends early .* kept the 3 whole frames before the cut"):
+        traj = read_dump(cut, 0.001)
+    np.testing.assert_array_equal(traj.positions, read_dump(plain, 0.001).positions[:3])
+    capsys.readouterr()
+    assert main(_analyze([cut], tmp_path / "an")) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "kept the 3 whole frames" in err[0], err     # one warning, no error
+    assert _results(tmp_path / "an")["frames"] == 3
+
+
+@pytest.mark.parametrize("end,frames", [(0, 3), (-1, 2), (-4, 2)])
+def test_a_line_the_cut_ends_is_not_read(tmp_path, end, frames):
+    """Decoded text ending exactly after frame 3 (its newline included), one byte before (the
+    newline missing) or inside its last number: only lines known whole are read."""
+    pos, vel = _motion(16, frames=5)
+    plain = write_dump(tmp_path / "five.dump", [0, 10, 20, 30, 40], pos, vel)
+    text = plain.read_bytes()
+    at = len(b"".join(text.splitlines(keepends=True)[:3 * 12])) + end
+    squeeze = zlib.compressobj(wbits=31)
+    cut = tmp_path / "cut.dump.gz"
+    cut.write_bytes(squeeze.compress(text[:at]) + squeeze.flush(zlib.Z_SYNC_FLUSH))    # no end of stream
+    assert gzip.GzipFile(cut).read1(1 << 20) == text[:at]
+    with pytest.warns(UserWarning, match=f"kept the {frames} whole frames"):
+        traj = read_dump(cut, 0.001)
+    np.testing.assert_array_equal(traj.positions, read_dump(plain, 0.001).positions[:frames])
 
 
 def test_a_bzip2_dump_cut_before_its_first_block_ends_says_so(tmp_path, capsys):
