@@ -32,7 +32,7 @@ from .errors import DumpError
 class Trajectory:
     path: str
     steps: np.ndarray        # (F,) time steps of the frames
-    times: np.ndarray        # (F,) steps·dt
+    times: np.ndarray        # (F,) (step − first step)·dt: the time since the first frame
     ids: np.ndarray          # (K,) atom ids, sorted
     types: np.ndarray        # (K,)
     positions: np.ndarray    # (F, K, 3) unwrapped, float64
@@ -62,6 +62,8 @@ class Frames:
 
 
 READERS = ("numpy", "mdanalysis")
+#: LAMMPS's largest step and atom id (its bigint)
+BIGINT_MAX = 2**63 - 1
 UNWRAP = (None, "nearest")
 
 
@@ -107,11 +109,18 @@ def to_trajectory(frames: Frames, dt, atom_type=None) -> Trajectory:
             positions, types, ids = positions[:, keep], types[keep], ids[keep]
             velocities = None if velocities is None else velocities[:, keep]
     with np.errstate(over="ignore"):
-        times = frames.steps * dt
+        times = elapsed_steps(frames.steps, frames.steps[0]) * dt
     if not np.all(np.isfinite(times)):
-        raise DumpError(f"{frames.path}: step {int(frames.steps[-1])} times dt = {dt!r} overflows float64")
+        raise DumpError(f"{frames.path}: {int(frames.steps[-1] - frames.steps[0])} steps times dt = {dt!r} "
+                        "overflows float64")
     return Trajectory(path=frames.path, steps=frames.steps, times=times, ids=ids, types=types,
                       positions=positions, velocities=velocities)
+
+
+def elapsed_steps(steps, origin):
+    """Steps since `origin`, as float64: the difference is taken in integers first, so steps near
+    2^63 (where float64 has a spacing of 1024 steps) keep their distinct times."""
+    return (np.asarray(steps, dtype=np.int64) - np.int64(origin)).astype(np.float64)
 
 
 # ---- the numpy reader --------------------------------------------------------------------
@@ -142,7 +151,8 @@ def _read_numpy(path, layout: Layout, conv, workers=None) -> Frames:
         workers = (os.cpu_count() or 1) if big and _parallel_safe() else 1
     # a plain file is cut into byte ranges each worker reads itself; a compressed one is
     # decompressed here, as one stream, and its blocks are sent to the workers
-    sources = frame_chunks(path, CHUNK_BYTES) if packed else _frame_ranges(path, CHUNK_BYTES)
+    cut = []                               # the path, once a compressed stream is found to end early
+    sources = frame_chunks(path, CHUNK_BYTES, cut) if packed else _frame_ranges(path, CHUNK_BYTES)
     if workers > 1:
         parts = []
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
@@ -154,7 +164,7 @@ def _read_numpy(path, layout: Layout, conv, workers=None) -> Frames:
             parts += [f.result() for f in pending]
     else:
         parts = [_parse_block(source, layout, conv) for source in sources]
-    return _join_blocks(path, layout, conv, parts)
+    return _join_blocks(path, layout, conv, parts, cut=bool(cut))
 
 
 def _frame_ranges(path, size):
@@ -185,16 +195,16 @@ def _parse_block(source, layout: Layout, conv):
             source = fh.read(end - start)
     part = _parse_chunk(source, layout, _columns(conv))
     if part["frames"]:
-        data, bounds = part.pop("data"), part.pop("bounds")
+        ids, data, bounds = part.pop("ids"), part.pop("data"), part.pop("bounds")
         lo, length = bounds[:, :, 0], bounds[:, :, 1] - bounds[:, :, 0]
         k, m = len(conv.position), len(conv.images or ())
-        images = data[:, :, 1 + k:1 + k + m] if m else None
-        part["positions"] = coordinates.unwrapped(data[:, :, 1:1 + k], images, lo, length, conv)
+        images = data[:, :, k:k + m] if m else None
+        part["positions"] = coordinates.unwrapped(data[:, :, :k], images, lo, length, conv)
         if conv.velocity:
             part["velocities"] = np.zeros(part["positions"].shape)
-            part["velocities"][..., :len(conv.velocity)] = data[:, :, 1 + k + m:]
-        part["ids"], part["length"] = data[0, :, 0].astype(np.int64), length
-        part["same_atoms"] = bool(np.all(data[:, :, 0] == data[:1, :, 0]))
+            part["velocities"][..., :len(conv.velocity)] = data[:, :, k + m:]
+        part["ids"], part["length"] = ids[0], length
+        part["same_atoms"] = bool(np.all(ids == ids[:1]))
     return part
 
 
@@ -220,7 +230,11 @@ def _parse_chunk(chunk, layout: Layout, usecols):
     if complete == 0:
         return out
     try:
-        steps = np.array([int(lines[k * block + 1]) for k in range(complete)], dtype=np.int64)
+        steps = [int(lines[k * block + 1]) for k in range(complete)]
+        beyond = next((k for k, step in enumerate(steps) if not 0 <= step <= BIGINT_MAX), None)
+        if beyond is not None:
+            return {**out, "error": (beyond, _outside_steps(steps[beyond]))}
+        steps = np.array(steps, dtype=np.int64)
         box = layout.box_line
         bounds = np.array([[line.split()[:2] for line in lines[k * block + box + 1:k * block + box + 4]]
                            for k in range(complete)], dtype=float)
@@ -229,21 +243,28 @@ def _parse_chunk(chunk, layout: Layout, usecols):
     atoms = []
     for k in range(complete):
         atoms += lines[k * block + h:(k + 1) * block]
+    # ids as integers (float64 would merge ids above 2^53, e.g. LAMMPS's largest, 2^63 - 1)
+    row_type = np.dtype([("id", np.int64), ("values", np.float64, (len(usecols) - 1,))])
     try:
-        data = np.loadtxt(atoms, usecols=usecols, ndmin=2)
+        table = np.loadtxt(atoms, usecols=usecols, dtype=row_type, ndmin=1)
     except ValueError as err:
         row = _row_of(str(err))
         if row is None:
             return {**out, "error": (0, f"or one after it has an unreadable atom line ({err})")}
         return {**out, "error": (row // n, f"has an unreadable atom line ({str(err).split(' at row')[0]}): "
                                            f"{atoms[row].decode(errors='replace')[:80]!r}")}
-    data = data.reshape(complete, n, len(usecols))
-    ids = data[:, :, 0]
+    ids = table["id"].reshape(complete, n)
+    data = table["values"].reshape(complete, n, len(usecols) - 1)
     if np.any(ids != ids[:1]) or np.any(np.diff(ids[0]) < 0):      # atoms in their own order in each frame
         order = np.argsort(ids, axis=1, kind="stable")
+        ids = np.take_along_axis(ids, order, axis=1)
         data = np.take_along_axis(data, order[:, :, None], axis=1)
-    return {**out, "steps": steps, "bounds": bounds, "data": data, "frames": complete,
+    return {**out, "steps": steps, "bounds": bounds, "ids": ids, "data": data, "frames": complete,
             "first_frame": lines[h:block]}
+
+
+def _outside_steps(step):
+    return f"has step {step}, outside LAMMPS's range of steps (0 to 2^63 - 1 = {BIGINT_MAX})"
 
 
 def _row_of(message):
@@ -256,7 +277,8 @@ def _row_of(message):
     return None
 
 
-def _join_blocks(path, layout, conv, parts) -> Frames:
+def _join_blocks(path, layout, conv, parts, cut=False) -> Frames:
+    """One file's frames from its parsed blocks; `cut`: its compressed stream ends early."""
     before = 0
     for k, part in enumerate(parts):
         if part["error"] is not None:
@@ -266,7 +288,13 @@ def _join_blocks(path, layout, conv, parts) -> Frames:
             raise DumpError(f"{path}: frame {before + part['frames']} does not have the {layout.n_atoms} atom "
                             "lines its header announces")
         before += part["frames"]
-    if parts and parts[-1]["leftover"]:
+    if cut:
+        if before == 0:
+            raise DumpError(f"{path}: the compressed stream ends early, before its first whole frame (a dump cut "
+                            "short, or still being written)")
+        warnings.warn(f"{path}: the compressed stream ends early (a dump cut short, or still being written); "
+                      f"kept the {before} whole frame{'s' if before > 1 else ''} before the cut")
+    elif parts and parts[-1]["leftover"]:
         if before == 0:
             raise DumpError(f"{path}: no complete frame (the first frame has {len(parts[-1]['leftover'])} of "
                             f"the {layout.lines_per_frame} lines its header announces)")
@@ -288,7 +316,7 @@ def _types(atom_lines, conv, ids):
     """Atom types (as written: numbers or labels) of the first frame's atom lines, in the order of `ids`."""
     if conv.type is None:
         return np.full(ids.size, "1")
-    by_id = {int(float(f[conv.id])): f[conv.type].decode() for f in (line.split() for line in atom_lines)}
+    by_id = {int(f[conv.id]): f[conv.type].decode() for f in (line.split() for line in atom_lines)}
     return np.array([by_id[i] for i in ids.tolist()])
 
 
@@ -301,7 +329,7 @@ def _check_steps(path, steps):
 # ---- the MDAnalysis reader ---------------------------------------------------------------
 
 #: what MDAnalysis's LAMMPS dump reader raises for a file it cannot parse
-MDA_READ_ERRORS = (ValueError, OSError, IndexError, KeyError, EOFError)
+MDA_READ_ERRORS = (ValueError, OSError, IndexError, KeyError, EOFError, OverflowError)
 MDA_CONVENTION = {(False, False): "unwrapped", (True, False): "scaled_unwrapped", (False, True): "unscaled",
                   (True, True): "scaled"}
 
@@ -322,7 +350,7 @@ def _read_mdanalysis(path, conv) -> Frames:
             u = mda.Universe(str(path), format="LAMMPSDUMP", dt=1.0, lammps_coordinate_convention=
                              MDA_CONVENTION[(conv.scaled, conv.wrapped)], additional_columns=images)
     except MDA_READ_ERRORS as err:
-        raise DumpError(f"{path}: MDAnalysis cannot read it ({err})") from None
+        raise DumpError(f"{path}: MDAnalysis cannot read it ({err}); the numpy reader (the default) may") from None
     order = np.argsort(u.atoms.ids)
     steps, pos, img, vel, length = [], [], [], [], []
     n_frames = len(u.trajectory)
@@ -341,6 +369,9 @@ def _read_mdanalysis(path, conv) -> Frames:
             img.append(np.column_stack([ts.data[c] for c in images])[order])
         if ts.has_velocities:
             vel.append(u.atoms.velocities[order].astype(np.float64))
+    beyond = next((k for k, step in enumerate(steps) if not 0 <= step <= BIGINT_MAX), None)
+    if beyond is not None:
+        raise DumpError(f"{path}: frame {beyond} {_outside_steps(steps[beyond])}")
     steps = np.asarray(steps, dtype=np.int64)
     _check_steps(path, steps)
     length, positions = np.asarray(length), np.asarray(pos)
@@ -434,8 +465,22 @@ def per_atom_samples(trajs, d: int):
     return v2, r2
 
 
+#: names of the step column of a thermo file, lower case (fix ave/time writes TimeStep)
+STEP_COLUMNS = ("timestep", "step")
+
+
+def thermo_step_column(names, path):
+    """The name of the step column among a thermo file's column names; a DumpError when none is."""
+    found = next((name for name in names if name.lower() in STEP_COLUMNS), None)
+    if found is None:
+        raise DumpError(f"{path}: its header names no step column (TimeStep or Step; have {', '.join(names)}); "
+                        "columns are read by the names in the header")
+    return found
+
+
 def read_thermo(path):
-    """A `fix ave/time` file → dict of columns (names from its second header line)."""
+    """A `fix ave/time` file → dict of columns by the names of its last header line; the step
+    column (TimeStep or Step, wherever it is) as int64, the others as float64."""
     path = Path(path)
     if not path.is_file():
         raise DumpError(f"{path}: no such thermo file")
@@ -447,14 +492,30 @@ def read_thermo(path):
     if not header or not header[-1].lstrip("# ").split():
         raise DumpError(f"{path}: no '# column names' header line (a fix ave/time file has one)")
     names = header[-1].lstrip("# ").split()
+    step = thermo_step_column(names, path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")           # an empty file: numpy warns, we say it below
-            data = np.loadtxt(path, comments="#", ndmin=2)
+            data = np.loadtxt(path, comments="#", ndmin=2, dtype=str)
     except ValueError as err:
         raise DumpError(f"{path}: not a table of numbers ({err})") from None
     if data.shape[0] == 0:
         raise DumpError(f"{path}: no rows of data under its header")
     if data.shape[1] != len(names):
         raise DumpError(f"{path}: {data.shape[1]} columns but header names {len(names)}")
-    return {name: data[:, i] for i, name in enumerate(names)}
+    columns = {}
+    for i, name in enumerate(names):
+        try:
+            columns[name] = _integers(data[:, i]) if name == step else data[:, i].astype(np.float64)
+        except ValueError as err:
+            raise DumpError(f"{path}: column {name} is not a column of {'integers' if name == step else 'numbers'} "
+                            f"({err})") from None
+    return columns
+
+
+def _integers(texts):
+    """int64 from integer literals, exactly (float64 would round steps above 2^53)."""
+    values = [int(t) for t in texts]
+    if any(not 0 <= v <= BIGINT_MAX for v in values):
+        raise ValueError(f"a step outside 0 to 2^63 - 1: {next(v for v in values if not 0 <= v <= BIGINT_MAX)}")
+    return np.array(values, dtype=np.int64)
