@@ -158,7 +158,7 @@ def edmd_dense_against_theory(solid_fraction=0.1, replicas=60, tracers=10):
                             {"gas_particles": 3025, "tracers": tracers, "replicas": replicas},
                             observe=("temperature_ratio", "msd"))).points[0]
     name = f"edmd at φ = {solid_fraction:g} (3025 disks, {tracers * replicas} trajectories) against theory at the measured ε"
-    ref = pt.theory["temperature_ratio_sonine_finite_gas"]
+    ref = pt.theory["temperature_ratio_sonine"] * finite_gas_factor(pt, "temperature")
     shift, high = backflow_shift(theory.at_epsilon(_params(pt), pt.scalars["epsilon_measured"]), solid_fraction)
     T, dT = pt.scalar("temperature_ratio_plateau")
     Tl, dTl = pt.scalar("temperature_ratio_local_plateau")

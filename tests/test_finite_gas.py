@@ -103,3 +103,37 @@ def test_momentum_share_and_its_domain():
         fg.temperature_level(hot, 0.01, 1)
     with pytest.raises(DomainError, match="epsilon < 1"):
         fg.temperature_level(hot, 0.01, 1, "fp")
+
+
+# --- exact hard disks in small gases against it ------------------------------------------------
+
+#: the Fig. 7 tracer in a more dissipative gas (α_g = 0.97, ε ≈ 0.55), where the finite gas's effect
+#: is large (one tracer in 100 disks: 0.71 of the equilibrium rule's T∞/T_g), so a few hundred
+#: cheap gases tell the two apart
+SMALL_GAS = dict(dimension=2, mass_ratio=0.02, alpha=0.9, alpha_g=0.97, solid_fraction=1.0383e-3)
+
+
+def _small_gas_run(tmp_path, tracers, replicas, seed):
+    from conftest import run_points, scene_dict
+    data = scene_dict("edmd", SMALL_GAS, {"seed": seed, "t_star_max": 5.0, "samples": 10},
+                      ("temperature_ratio",), {"gas_particles": 100, "tracers": tracers, "replicas": replicas})
+    return run_points(data, tmp_path)[0]
+
+
+@pytest.mark.crossval
+@pytest.mark.parametrize("tracers, replicas, seed", [(1, 300, 41), (2, 1400, 42)])
+def test_small_gas_temperature_is_the_finite_gas_s_and_not_the_equilibrium_rule_s(tmp_path, tracers, replicas, seed):
+    """N = 100, one tracer (s = 0.34) and two (K s = 0.51): T∞/T_g within 4σ of the finite gas's
+    finite-Δ Sonine level at the measured ε, and more than 4σ from the equilibrium rule's."""
+    from conftest import Z
+    from granbrown.engines.gas_tracers import finite_gas_factor
+    pt = _small_gas_run(tmp_path, tracers, replicas, seed)
+    assert pt.scalars["hcs_ok"], pt.scalars["hcs_reason"]
+    T, dT = pt.scalar("temperature_ratio_plateau")
+    level = pt.theory["temperature_ratio_sonine_finite_gas"]
+    pm = theory.at_epsilon(Parameters(**pt.parameters), pt.scalars["epsilon_measured"])
+    share = pt.theory["momentum_share"]
+    assert level == pytest.approx(theory.hcs_temperature_ratio(pm) * finite_gas_factor(pt, "temperature"), rel=1e-12)
+    old = theory.hcs_temperature_ratio(pm) * fg.equilibrium_share_factor("temperature", share, tracers)
+    assert abs(T - level) < Z * dT, (T, dT, level)
+    assert abs(T - old) > Z * dT, (T, dT, old)

@@ -37,7 +37,9 @@ def test_defaults_are_the_pages():
 def test_small_page_has_every_figure(made):
     root, page, text = made
     assert page == root / "docs" / "paper.md"
-    assert "`granbrown study paper --out docs/ --small" in text.splitlines()[2]        # the command at the top
+    head = text.splitlines()[:5]
+    assert "`granbrown study paper --out docs/ --small" in head[4]        # the command at the top
+    assert head[2].startswith("Made from commit ")                      # and the commit it was made from
     sections = _sections(text)
     assert sorted(sections) == list(FIGURES)
     for n, body in sections.items():

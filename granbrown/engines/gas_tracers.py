@@ -102,13 +102,15 @@ def plan_finite_gas(pp, p, options, initial_ratio, t_star_max):
 def finite_gas_factor(point, quantity, t_star=None):
     """What the point's finite gas (its theory's momentum share and tracers per gas, its measured ε)
     multiplies an unbounded gas's `quantity` by (finite_gas.correction): "temperature",
-    "temperature_t", "msd" (the latter two at t_star) or "diffusion"; 1 for a point without one."""
-    fg = point.theory or {}
-    share = fg.get("momentum_share", (point.scalars or {}).get("momentum_share"))     # (results made before it)
+    "temperature_t", "msd" (the latter two at t_star) or "diffusion"; 1 for a point without one
+    (point: a results Point or its dict in results.json)."""
+    part = (lambda k: point.get(k) or {}) if isinstance(point, dict) else (lambda k: getattr(point, k) or {})
+    fg, scalars = part("theory"), part("scalars")
+    share = scalars.get("momentum_share")          # a simulated finite gas (results made before the theory too)
     if not share:
         return 1.0 if t_star is None else np.ones(np.shape(t_star))
-    tracers = fg.get("tracers_per_gas", (point.counters or {}).get("tracers_per_gas", 1))
-    pm = theory.at_epsilon(Parameters(**point.parameters), point.scalars["epsilon_measured"])
+    tracers = fg.get("tracers_per_gas", part("counters").get("tracers_per_gas", 1))
+    pm = theory.at_epsilon(Parameters(**part("parameters")), scalars["epsilon_measured"])
     return finite_gas.correction(quantity, pm, share, tracers, t_star, fg.get("initial_temperature_ratio", 1.0))
 
 

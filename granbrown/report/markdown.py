@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import theory
+from ..engines.gas_tracers import finite_gas_factor
 from ..errors import GranbrownError
 from ..parameters import Parameters
 from ..results import read_results
@@ -96,6 +97,11 @@ SERIES_THEORY = {
 }
 
 
+#: series or scalar → what a finite gas multiplies its unbounded gas's theory by (gas_tracers.finite_gas_factor)
+FINITE_GAS_QUANTITY = {"temperature_ratio": "temperature_t", "msd_reduced": "msd",
+                       "temperature_ratio_plateau": "temperature", "reduced_diffusion": "diffusion"}
+
+
 def series_rows(results):
     """(point, series, theory, points, mean z, max |z|, t* at max) for every time series with a
     theory curve; z = (simulation − theory)/stderr at each output time (the times of one run share
@@ -116,11 +122,13 @@ def series_rows(results):
             ok = np.isfinite(y) & np.isfinite(err) & (err > 0)
             if not ok.any():                  # e.g. one trajectory: no standard error to compare with
                 continue
+            finite = finite_gas_factor(pt, FINITE_GAS_QUANTITY[key], t[ok])     # 1 but for an MD run's gas
             for name, curve in curves.items():
                 try:
-                    z = (y[ok] - curve(t[ok], p, ratio0)) / err[ok]
+                    z = (y[ok] - curve(t[ok], p, ratio0) * finite) / err[ok]
                 except GranbrownError:        # e.g. the FP curves at ε >= 1
                     continue
+                name += " × finite gas" if pt["scalars"].get("momentum_share") else ""
                 if z.size:
                     worst = int(np.argmax(np.abs(z)))
                     rows.append((label, key, name, int(z.size), float(z.mean()), float(abs(z[worst])),

@@ -26,7 +26,8 @@ from .. import api, theory
 from ..errors import GranbrownError
 from ..projection import duration
 from ..report.figures import series_figure
-from ..report.markdown import SERIES_THEORY, point_parameters, result_notes
+from ..engines.gas_tracers import finite_gas_factor
+from ..report.markdown import FINITE_GAS_QUANTITY, SERIES_THEORY, point_parameters, result_notes
 from ..report.paper_figures import PAPER_FIGURES, time_in_mean_free_times
 from ..results import json_safe
 from .common import command, prepare, write_page
@@ -274,8 +275,9 @@ def series_table(data, key):
         for i in _nearest(t, TABLE_TIMES):
             row = [point_label(pt, data["points"]), f"{t[i]:.3g}", pm(y[i], e[i])]
             for name, curve in curves.items():
-                try:
-                    ref = float(np.asarray(curve(np.array([t[i]]), p, ratio0))[0])
+                try:       # an MD run against the theory of its own finite gas (theory.md §5.6)
+                    ref = float(np.asarray(curve(np.array([t[i]]), p, ratio0))[0]
+                                * finite_gas_factor(pt, FINITE_GAS_QUANTITY[key], [t[i]])[0])
                 except GranbrownError:
                     row += ["–", "–"]
                     continue
@@ -322,6 +324,7 @@ def sweep_table(data, key):
             if ref is None:
                 row += ["–", "–", "–"]
                 continue
+            ref *= finite_gas_factor(pt, FINITE_GAS_QUANTITY[key])       # 1 but for an MD run's finite gas
             dev = (value - ref) / err if err else None
             if dev is not None:
                 worst[label] = max(worst[label], abs(dev))
@@ -494,8 +497,8 @@ def beyond_section(out, fig7, fig8, small):
     lines += [f"The same point as Figs. 7 and 8 by edmd with 10⁵ tracer trajectories: the many-tracers study "
               f"([many_tracers.md](many_tracers.md); {runs}: the gas restitution raised to compensate for the "
               f"tracers' extra cooling; its table [{path.name}]({path.name})). Each comparison is at the ε that run "
-              "measured (the theory's curves below are drawn there); the edmd values are as measured, without "
-              "dividing out the finite-gas momentum share that many_tracers.md discusses.", ""]
+              "measured (the theory's curves below are drawn there); the edmd values are as measured, and the "
+              "many-tracers table compares them with the DSMC of the unbounded gas.", ""]
     pngs = []
     for alpha, cols in sorted(groups.items(), reverse=True):
         p0 = api.load_scene("fig7").points()[0].replace(alpha=alpha)
