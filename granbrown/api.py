@@ -16,6 +16,7 @@ that same preparation.
 """
 from __future__ import annotations
 
+import copy
 import json
 import os
 import tempfile
@@ -23,26 +24,34 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import results as rs
+from . import arguments, results as rs
 from .engines import engine_class, run_store
 from .errors import GranbrownError
 from .parallel import TIMINGS, abort_others, collective, finish, is_root, world
 from .plan import Plan, resolve
 from .projection import cost_record, project_scene
 from .report import write_report
-from .scene import Scene, apply_overrides, from_dict, load
+from .scene import Scene, apply_overrides, from_dict, load, override_items
 from .target import apply_target
 
 
 def load_scene(scene_or_path, overrides=()) -> Scene:
     """A resolved Scene from a built-in name, a TOML path, a dict, or a Scene (overrides:
-    `TABLE.KEY=VALUE`); with run.target_error, its trajectories or replicas are chosen by the
-    error model, once (a Scene already resolved is returned as it is)."""
+    `TABLE.KEY=VALUE` strings or a dict {"TABLE.KEY": value}); with run.target_error, its
+    trajectories or replicas are chosen by the error model, once (a Scene already resolved is
+    returned as it is)."""
+    return loaded(arguments.scene("load_scene", scene_or_path), overrides, "load_scene: overrides")
+
+
+def loaded(scene_or_path, overrides=(), named="--set") -> Scene:
+    """load_scene with its arguments' kinds checked, the overrides called `named` in messages
+    (the command line's --set)."""
     if isinstance(scene_or_path, Scene):
-        return apply_target(scene_or_path.with_overrides(overrides) if overrides else scene_or_path)
+        return apply_target(scene_or_path.with_overrides(overrides, named=named)
+                            if override_items(overrides, named) else scene_or_path)
     if isinstance(scene_or_path, dict):
-        return apply_target(from_dict(apply_overrides(dict(scene_or_path), overrides), "dict"))
-    return apply_target(load(None if scene_or_path is None else str(scene_or_path), overrides))
+        return apply_target(from_dict(apply_overrides(copy.deepcopy(scene_or_path), overrides, named), "dict"))
+    return apply_target(load(None if scene_or_path is None else os.fspath(scene_or_path), overrides, named))
 
 
 @dataclass(frozen=True)
@@ -57,7 +66,12 @@ class Prepared:
 def prepare(scene_or_path=None, overrides=(), store=True) -> Prepared:
     """load_scene, then the plan (with the run store `store`: see run_scene) and the projection,
     each made once. Every MPI rank calls it (rank 0's store look-up is broadcast)."""
-    scene = load_scene(scene_or_path, overrides)
+    where = arguments.store("prepare", store)
+    return prepared_scene(loaded(arguments.scene("prepare", scene_or_path), overrides, "prepare: overrides"), where)
+
+
+def prepared_scene(scene: Scene, store) -> Prepared:
+    """prepare for a loaded scene and a checked `store`."""
     plan = world().bcast(resolve(scene, store=run_store.location(store)))    # MPI: rank 0's look-up for all
     return Prepared(scene, plan, project_scene(scene, plan=plan))
 
@@ -65,21 +79,26 @@ def prepare(scene_or_path=None, overrides=(), store=True) -> Prepared:
 def run_scene(scene_or_path=None, out=None, overrides=(), resume=False, progress=True, report=True, store=True):
     """Run a scene and write its results folder; returns `Results` (None on MPI ranks other than 0).
 
-    out: the folder (default runs/SCENE); resume: continue an interrupted run in `out`;
-    report: also write report.md and the figures; store: the run store (docs/run_store.md) that
-    edmd and md points are kept in and reused from: True for $GRANBROWN_STORE or
-    ~/.cache/granbrown/runs, a folder, or False (simulate everything, keep nothing)."""
-    return run_prepared(prepare(scene_or_path, overrides, store), out, resume=resume, progress=progress,
-                        report=report)
+    out: the folder (default runs/SCENE); overrides: as for load_scene; resume: continue an
+    interrupted run in `out`; report: also write report.md and the figures; store: the run store
+    (docs/run_store.md) that edmd and md points are kept in and reused from: True for
+    $GRANBROWN_STORE or ~/.cache/granbrown/runs, a folder, or False (simulate everything, keep
+    nothing). Every argument is checked before anything is planned or run."""
+    func = "run_scene"
+    out = arguments.folder(func, "out", out)
+    flags = {name: arguments.flag(func, name, value)
+             for name, value in (("resume", resume), ("progress", progress), ("report", report))}
+    where = arguments.store(func, store)
+    scene_or_path = arguments.scene(func, scene_or_path)
+    override_items(overrides, f"{func}: overrides")
+    return run_prepared(prepared_scene(loaded(scene_or_path, overrides, f"{func}: overrides"), where), out, **flags)
 
 
 def run_prepared(prepared: Prepared, out=None, resume=False, progress=True, report=True):
     """Run a prepared scene (prepare) and write its results folder: run_scene's last step, with the
     plan and the projection it was given (none made again)."""
     scene, plan = prepared.scene, prepared.plan
-    if out is not None and not isinstance(out, (str, os.PathLike)):
-        raise GranbrownError(f"out must be a folder path (str or pathlib.Path); got {out!r}")
-    out = Path(out or Path("runs") / scene.name)
+    out = Path(arguments.folder("run_prepared", "out", out) or Path("runs") / scene.name)
     prepare_output(out, scene, resume)             # every rank: the same verdict, no rank left waiting
     engine = engine_class(scene.engine)(scene, plan, out, progress=progress, resume=resume)
     world().timings.update(dict.fromkeys(TIMINGS, 0.0))

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from analysis.analyze import TracerEnsemble
 from . import calibrate, calibration, theory, warning_lines
-from .api import check_output, load_scene, prepare, run_prepared
+from .api import check_output, load_scene, loaded, prepare, run_prepared
 from .engines import run_store
 from .errors import USER_ERRORS, GranbrownError, ParameterError
 from .parameters import Parameters
@@ -51,7 +51,7 @@ def _store(args):
 
 
 def _cmd_show(args):
-    s = load_scene(args.scene, args.set)
+    s = loaded(args.scene, args.set)
     print(json.dumps(s.to_dict(), indent=1))
     print(f"{len(s.points())} point(s)")
     prepared = prepare(s, store=_store(args) or False)
@@ -78,7 +78,7 @@ def _cmd_theory(args):
 
 
 def _cmd_run(args):
-    s = load_scene(args.scene, args.set)
+    s = loaded(args.scene, args.set)
     out = Path(args.out or Path("runs") / s.name)
     check_output(out, s, args.resume)          # a bad --out: one line before anything else is printed
     if is_root():

@@ -15,6 +15,11 @@ class ParameterError(GranbrownError, ValueError):
         super().__init__(f"{name} must be {allowed}; got {given!r}")
 
 
+class ArgumentError(GranbrownError, TypeError):
+    """A Python API argument of a kind the function does not take: the function, the argument,
+    what it takes and what was given."""
+
+
 class DomainError(GranbrownError, ValueError):
     """A formula evaluated outside its domain of validity (e.g. FP theory at ε ≥ 1)."""
 
@@ -38,5 +43,5 @@ class InelasticCollapseError(SimulationError):
 #: what the command line reports in one line (exit code 2) instead of a traceback
 USER_ERRORS = (GranbrownError, AnalysisError)
 
-__all__ = ["AnalysisError", "DumpError", "GranbrownError", "ParameterError", "DomainError", "SceneError",
-           "MDError", "SimulationError", "InelasticCollapseError", "USER_ERRORS"]
+__all__ = ["AnalysisError", "ArgumentError", "DumpError", "GranbrownError", "ParameterError", "DomainError",
+           "SceneError", "MDError", "SimulationError", "InelasticCollapseError", "USER_ERRORS"]

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import arguments
 from .errors import GranbrownError
 
 
@@ -177,6 +178,7 @@ class Results:
 
     @classmethod
     def load(cls, folder) -> "Results":
+        folder = arguments.folder("Results.load", "folder", folder, none_ok=False)
         return cls(read_results(folder), [Path(folder) / "results.json"])
 
     def __repr__(self):

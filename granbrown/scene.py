@@ -5,8 +5,11 @@ settings, the observables wanted, and a table of options for its engine ([dsmc],
 """
 from __future__ import annotations
 
+import codecs
+import copy
 import difflib
 import itertools
+import json
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -15,8 +18,9 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .arguments import given
 from .engines import engine_class, engine_names
-from .errors import ParameterError, SceneError
+from .errors import ArgumentError, ParameterError, SceneError
 from .parameters import Parameters
 from .theory import epsilon, log_time_from_t_star, t_star_from_log_time
 from .validation import is_in, is_integer, is_one_of, is_positive, unknown_key_error, validate_table
@@ -126,10 +130,11 @@ class Scene:
         data.pop("source", None)
         return data
 
-    def with_overrides(self, overrides, source=None) -> Scene:
-        """The scene with `TABLE.KEY=VALUE` overrides (apply_overrides), validated again as a new
-        scene (from `source`, default this one's)."""
-        return from_dict(apply_overrides(self.editable(), overrides), self.source if source is None else source)
+    def with_overrides(self, overrides, source=None, named="Scene.with_overrides: overrides") -> Scene:
+        """The scene with overrides (override_items: `TABLE.KEY=VALUE` strings or a dict), validated
+        again as a new scene (from `source`, default this one's)."""
+        return from_dict(apply_overrides(self.editable(), overrides, named),
+                         self.source if source is None else source)
 
 
 def _validate_system(table):
@@ -221,31 +226,89 @@ def builtin_names() -> list[str]:
     return sorted(f.name[:-5] for f in folder.iterdir() if f.name.endswith(".toml"))
 
 
-def apply_overrides(data: dict, overrides) -> dict:
-    """`TABLE.KEY=VALUE` strings (VALUE in TOML: 2000, 0.5, true, "log", [0.9, 0.8]) set into a scene dict."""
+#: the forms overrides take (a message's words)
+OVERRIDE_FORMS = "'TABLE.KEY=VALUE' strings in a list, one such string, or a dict {'TABLE.KEY': value}"
+
+
+def override_items(overrides, named="--set") -> list:
+    """(TABLE.KEY or KEY, value, as written) of each override: `TABLE.KEY=VALUE` strings (VALUE in
+    TOML: 2000, 0.5, true, "log", [0.9, 0.8]) in a list or tuple, one such string, or a dict
+    {"TABLE.KEY": value} whose values are taken as they are (a nested table, {"run": {"samples": 3}},
+    sets its keys one by one). `named` is what the messages call them (the command line's --set,
+    or the API's function and argument)."""
+    if overrides is None:
+        return []
     if isinstance(overrides, str):       # one override given without its list
         overrides = [overrides]
-    for item in overrides or ():
+    if isinstance(overrides, dict):
+        return _dict_items(overrides, named)
+    if not isinstance(overrides, (list, tuple)):
+        raise ArgumentError(f"{named} must be {OVERRIDE_FORMS}; got {given(overrides)}")
+    items = []
+    for i, item in enumerate(overrides):
+        if not isinstance(item, str):
+            pair = isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str)
+            raise ArgumentError(f"{named} must be {OVERRIDE_FORMS}; item {i} is {given(item)}"
+                                + (f"; give a dict: {{{item[0]!r}: {item[1]!r}}}" if pair else ""))
         key, sep, value = item.partition("=")
-        parts = key.strip().split(".")
-        if not sep or not all(parts) or len(parts) > 2:
-            raise SceneError(f"--set needs TABLE.KEY=VALUE or KEY=VALUE (e.g. run.trajectories=2000); got {item!r}")
+        if not sep:
+            raise SceneError(f"{named} {item!r} must read TABLE.KEY=VALUE or KEY=VALUE (e.g. run.trajectories=2000)")
         try:
             parsed = tomllib.loads(f"v = {value.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             parsed = value.strip()              # a bare word: take it as a string
+        items.append((_dotted_key(key.strip(), item, named), parsed, item))
+    return items
+
+
+def _dict_items(overrides, named):
+    items = []
+    for key, value in overrides.items():
+        if not isinstance(key, str):
+            raise ArgumentError(f"{named} must be {OVERRIDE_FORMS}; a key is {given(key)}, not a string")
+        if isinstance(value, dict) and "." not in key:          # {"run": {"samples": 3}}: key by key
+            for k in value:
+                if not isinstance(k, str):
+                    raise ArgumentError(f"{named} must be {OVERRIDE_FORMS}; a key of {key!r} is {given(k)}, "
+                                        "not a string")
+            items += _dict_items({f"{key}.{k}": v for k, v in value.items()}, named)
+            continue
+        items.append((_dotted_key(key, key, named, dict_key=True), copy.deepcopy(value), f"{key}={_as_toml(value)}"))
+    return items
+
+
+def _dotted_key(key, item, named, dict_key=False):
+    """`key` (TABLE.KEY or KEY) of the override written as `item` (a string, or a dict's key)."""
+    if not all(key.split(".")) or key.count(".") > 1:
+        form = ("TABLE.KEY or KEY (e.g. 'run.trajectories')" if dict_key else
+                "TABLE.KEY=VALUE or KEY=VALUE (e.g. run.trajectories=2000)")
+        raise SceneError(f"{named} {item!r} must read {form}")
+    return key
+
+
+def _as_toml(value):
+    """A dict override's value as a --set would write it (for the scene's source)."""
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    return json.dumps(value) if isinstance(value, str) else str(value)
+
+
+def apply_overrides(data: dict, overrides, named="--set") -> dict:
+    """Overrides (override_items) set into a scene dict."""
+    for key, value, text in override_items(overrides, named):
+        parts = key.split(".")
         table = data
         for part in parts[:-1]:
             table = table.setdefault(part, {})
             if not isinstance(table, dict):
-                raise SceneError(f"--set {item!r}: {part!r} is not a table")
-        table[parts[-1]] = parsed
+                raise SceneError(f"{named} {text!r}: {part!r} is not a table")
+        table[parts[-1]] = value
     return data
 
 
-def load(name_or_path: str | None = None, overrides=()) -> Scene:
+def load(name_or_path: str | None = None, overrides=(), named="--set") -> Scene:
     """Load a built-in scene by name, or a TOML file by path; None gives the default.
-    overrides: `TABLE.KEY=VALUE` strings applied before validation (granbrown run --set)."""
+    overrides: applied before validation (override_items; granbrown run --set)."""
     name_or_path = name_or_path or "default"
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
@@ -253,12 +316,9 @@ def load(name_or_path: str | None = None, overrides=()) -> Scene:
             raise SceneError(f"scene file {name_or_path} is a directory, not a TOML file")
         if not path.is_file():
             raise SceneError(f"scene file not found: {name_or_path}")
-        try:
-            text, source = path.read_text(), str(path)
-        except UnicodeDecodeError:
-            raise SceneError(f"{name_or_path}: not a text file (a scene is TOML text)") from None
+        text, source = scene_text(path), str(path)
     elif name_or_path in builtin_names():
-        text = (resources.files("granbrown") / "scenes" / f"{name_or_path}.toml").read_text()
+        text = (resources.files("granbrown") / "scenes" / f"{name_or_path}.toml").read_text(encoding="utf-8")
         source = f"builtin:{name_or_path}"
     else:
         near = difflib.get_close_matches(name_or_path, builtin_names(), n=1)
@@ -268,7 +328,27 @@ def load(name_or_path: str | None = None, overrides=()) -> Scene:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"{source}: bad TOML: {err}") from None
-    if overrides:
-        data = apply_overrides(data, overrides)
-        source += " with --set " + " --set ".join(overrides)
+    items = override_items(overrides, named)
+    if items:
+        data = apply_overrides(data, overrides, named)
+        source += " with --set " + " --set ".join(written for _, _, written in items)
     return from_dict(data, source)
+
+
+#: byte-order marks of the encodings a scene is not in (TOML is UTF-8), the longest first
+WIDE_BOMS = ((codecs.BOM_UTF32_LE, "UTF-32"), (codecs.BOM_UTF32_BE, "UTF-32"), (codecs.BOM_UTF16_LE, "UTF-16"),
+             (codecs.BOM_UTF16_BE, "UTF-16"))
+
+
+def scene_text(path: Path) -> str:
+    """A scene file's text: UTF-8, with or without the byte-order mark some editors write; a
+    UTF-16 or UTF-32 file is named as such."""
+    raw = path.read_bytes()
+    for bom, encoding in WIDE_BOMS:
+        if raw.startswith(bom):
+            raise SceneError(f"{path}: {encoding} text (it starts with a {encoding} byte-order mark); a scene is "
+                             "TOML, which is UTF-8: save it as UTF-8")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise SceneError(f"{path}: not a text file (a scene is TOML text)") from None
