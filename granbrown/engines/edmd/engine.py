@@ -57,6 +57,12 @@ def cells_for(options, solid_fraction):
 
 #: most solid fraction a random insertion reaches reliably (d = 2; 3D: 0.3)
 MAX_SOLID_FRACTION = {2: 0.5, 3: 0.3}
+#: smallest restitution (system.alpha, system.alpha_g) edmd runs: a pair leaves a collision at
+#: alpha times its approach speed, and below about 1e-15 that is within the round-off of the
+#: velocities (1 + alpha = 1 below 1.1e-16): the pair stays in contact and collapses. 200 disks,
+#: 2 tracers, 2 replicas, t* = 2, seeds 1-10: alpha = 0, 1e-16 and 2e-16 collapsed in 7 of 10,
+#: 5e-16 in 1, 1e-15 and above in none
+MIN_RESTITUTION = 1e-15
 #: the local-flow observables are on only when the sampling noise of the 4-mode flow at a tracer,
 #: M⟨|u|²⟩_noise/(d T_g) = 8M/N_g (it is subtracted), is at most this fraction of T_g: beyond it the
 #: subtraction dominates the estimate (100 disks, M = 50: 4.0, and a 2-replica run reported
@@ -89,6 +95,12 @@ class EDMDEngine(Engine):
             if not 0 < p.solid_fraction <= top:
                 raise SceneError(f"system.solid_fraction must be in (0, {top:g}] for the edmd engine in d = "
                                  f"{p.dimension} (it sets the box); got {p.solid_fraction!r}")
+            for key in ("alpha", "alpha_g"):
+                if getattr(p, key) < MIN_RESTITUTION:
+                    raise ParameterError(f"system.{key}", f"in [{MIN_RESTITUTION:g}, 1] for the edmd engine (below, a "
+                                         "pair leaves a collision slower than the velocities' round-off, stays in "
+                                         "contact and collapses)" + ("; engines dsmc and theory take alpha = 0"
+                                                                     if key == "alpha" else ""), getattr(p, key))
         if scene.run["t_star_max"] is None:
             raise SceneError("the edmd engine needs run.t_star_max (epsilon < 1): its outputs are placed in t*")
         validate_tracers("edmd", o)

@@ -82,12 +82,22 @@ def _gas_energy(S, d):
     return 0.5 * float(np.sum(Q[gas, MASS, None] * P[gas, V:V + d] ** 2))
 
 
-def _collapse_remedy(collapse_time):
-    """A remedy that is not already in place."""
-    if collapse_time > 0:
-        return (f"the TC model was on (edmd.collapse_time = {collapse_time:g} mean free times) and did not prevent "
-                "it: raise edmd.collapse_time (at most 1), or lower system.solid_fraction or raise system.alpha_g")
-    return "set edmd.collapse_time > 0 (the TC model: collisions elastic within t_c of the last; default 1e-06)"
+def _collapse_remedy(setup, stage):
+    """A remedy that is not already in place: the TC model (edmd.collapse_time, at most 1), a more
+    dilute gas, larger restitutions (the tracers' only where there are tracers)."""
+    ct = setup.collapse_time
+    if ct == 0:
+        return "set edmd.collapse_time > 0 (the TC model: collisions elastic within t_c of the last; default 1e-06)"
+    others = [f"lower system.solid_fraction (now {setup.solid_fraction:g})"]
+    if setup.alpha_g < 1:
+        others.append(f"raise system.alpha_g (now {setup.alpha_g:g})")
+    if stage == "production" and setup.alpha < 1:
+        others.append(f"raise system.alpha (now {setup.alpha:g}, the tracers' restitution)")
+    if ct < 1:
+        return (f"the TC model was on (edmd.collapse_time = {ct:g} mean free times) and did not prevent it: raise "
+                "edmd.collapse_time (at most 1), or " + ", or ".join(others))
+    return ("the TC model at its longest (edmd.collapse_time = 1 mean free time) did not prevent it: "
+            + ", or ".join(others))
 
 
 def _check(status, g, c, setup, stage):
@@ -99,7 +109,7 @@ def _check(status, g, c, setup, stage):
         raise InelasticCollapseError(
             f"inelastic collapse in the {stage} stage: particles {i} and {j} collided {COLLAPSE_RUN} times in a "
             f"row, each within {COLLAPSE_GUARD:g} mean free times of the last, at {mft:.6g} mean free times; "
-            + _collapse_remedy(setup.collapse_time))
+            + _collapse_remedy(setup, stage))
     if status == K.BUDGET:
         raise SimulationError(f"the {stage} stage used its budget of {setup.max_events} events without reaching "
                               f"its end (at {g[K.G_CLOCK] * setup.collision_frequency:.6g} mean free times); "

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 
 import numpy as np
 
@@ -32,6 +33,10 @@ KEPT_FILES = (names.DONE, names.PRODUCTION_DUMP, names.PRODUCTION_HISTORY)
 LATTICE_START = 20_000
 #: most solid fraction the md engine accepts (a dilute-to-moderate gas; the box is set by it)
 MAX_SOLID_FRACTION = 0.5
+#: smallest restitution (system.alpha, system.alpha_g) md runs, the smallest normal float64:
+#: LAMMPS damps a contact by ln(alpha) (NaN positions at alpha = 0), and its number parser aborts
+#: the process on a subnormal one (1e-308); 2.3e-308 ran (64 disks, t* = 1)
+MIN_RESTITUTION = sys.float_info.min
 #: production restart files per run (a killed run loses at most this fraction of its production)
 RESTARTS_PER_RUN = 20
 
@@ -62,6 +67,12 @@ class MDEngine(Engine):
             if not 0 < p.solid_fraction <= MAX_SOLID_FRACTION:
                 raise ParameterError("system.solid_fraction", f"in (0, {MAX_SOLID_FRACTION:g}] for the md engine "
                                      "(it sets the box)", p.solid_fraction)
+            for key in ("alpha", "alpha_g"):
+                if getattr(p, key) < MIN_RESTITUTION:
+                    raise ParameterError(f"system.{key}", f"in [{MIN_RESTITUTION:.2g}, 1] for the md engine (LAMMPS "
+                                         f"damps a contact by ln({key}), and reads no smaller number)"
+                                         + ("; engines dsmc and theory take alpha = 0" if key == "alpha" else ""),
+                                         getattr(p, key))
         if scene.run["t_star_max"] is None:
             raise SceneError("the md engine needs run.t_star_max (epsilon < 1): its dumps are mapped to t*")
         n_gas = o["gas_particles"]
