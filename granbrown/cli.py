@@ -15,8 +15,9 @@ from .parameters import Parameters
 from .parallel import RankFailed, is_root
 from .projection import describe
 from .report import comparison_rows, result_notes, write_report
+from .report.dump_report import write_analysis_report
 from .report.figures import trajectory_figures
-from .results import json_safe, read_results, record_warnings
+from .results import is_analyze_folder, json_safe, read_results, record_warnings
 from .scene import MAX_INITIAL_RATIO, builtin_names
 from . import studies                  # the registry only: a study's module is imported when it runs
 from .validation import in_range, positive
@@ -110,6 +111,15 @@ def _summary_table(results):
 
 def _cmd_report(args):
     folder = Path(args.folder)
+    for f in [folder, *map(Path, args.compare)] if args.compare else ():
+        if is_analyze_folder(f):
+            raise GranbrownError(f"--compare: {f} was written by `granbrown analyze` (a dump analysis, no sweep "
+                                 f"points): --compare overlays the results folders of `granbrown run`; report it "
+                                 f"alone (granbrown report {f})")
+    if is_analyze_folder(folder):         # written by `granbrown analyze`: its own short report
+        path, figures = write_analysis_report(folder)
+        print(f"wrote {path} and {len(figures)} figure(s) (a dump analysis)")
+        return
     for f in [folder, *map(Path, args.compare)]:
         read_results(f)                   # a missing, truncated or hand-written file: one line naming it
     try:

@@ -93,9 +93,12 @@ _POINT_KEYS = ("parameters", "theory", "series", "scalars", "counters")
 _TOP_TYPES = {"scene": dict, "engine": str, "plan": dict, "wall_time_s": (int, float), "points": list}
 
 
-def read_results(folder) -> dict:
-    """results.json of a folder, checked: one clear GranbrownError (naming the file and what is
-    wrong) for a missing, truncated or hand-written file, instead of a KeyError later."""
+#: entries of the results.json `granbrown analyze` writes → their JSON type
+_ANALYZE_TYPES = {"dumps": list, "series": dict, "trajectories": int, "frames": int, "dimension": int}
+
+
+def _read_json(folder):
+    """(path, the object) of a folder's results.json; one line naming it if it cannot be read."""
     path = Path(folder) / "results.json"
     if not path.is_file():
         raise GranbrownError(f"no results.json in {folder}")
@@ -108,6 +111,40 @@ def read_results(folder) -> dict:
                              "was the run cut short? rerun it (with --resume to keep finished work)") from None
     if not isinstance(data, dict):
         raise GranbrownError(f"{path}: a JSON object with {', '.join(_TOP_TYPES)} expected; got a {type(data).__name__}")
+    return path, data
+
+
+def written_by_analyze(data) -> bool:
+    """Whether a results.json object is the one `granbrown analyze` writes (dumps and series, no scene)."""
+    return isinstance(data, dict) and "scene" not in data and {"dumps", "series"} <= data.keys()
+
+
+def is_analyze_folder(folder) -> bool:
+    try:
+        return written_by_analyze(_read_json(folder)[1])
+    except GranbrownError:
+        return False
+
+
+def read_analysis(folder) -> dict:
+    """The results.json `granbrown analyze` wrote into `folder`, checked like read_results."""
+    path, data = _read_json(folder)
+    for key, kind in _ANALYZE_TYPES.items():
+        if not isinstance(data.get(key), kind) or isinstance(data.get(key), bool):
+            raise GranbrownError(f"{path}: a dump analysis needs {key!r} ({_kind_name(kind)}); got "
+                                 f"{type(data.get(key)).__name__}")
+    if not isinstance(data["series"].get("time"), list):
+        raise GranbrownError(f"{path}: a dump analysis needs the series 'time' (a list)")
+    return data
+
+
+def read_results(folder) -> dict:
+    """results.json of a folder, checked: one clear GranbrownError (naming the file and what is
+    wrong) for a missing, truncated or hand-written file, instead of a KeyError later."""
+    path, data = _read_json(folder)
+    if written_by_analyze(data):
+        raise GranbrownError(f"{path}: written by `granbrown analyze` (a dump analysis: series, no scene and no "
+                             "sweep points), not by `granbrown run`; `granbrown report` reports it on its own")
     for key, kind in _TOP_TYPES.items():
         if key not in data:
             raise GranbrownError(f"{path}: no {key!r} entry (a results.json granbrown writes has "
@@ -133,7 +170,7 @@ def read_results(folder) -> dict:
 
 
 def _kind_name(kind):
-    return {dict: "JSON object", str: "string", list: "list"}.get(kind, "number")
+    return {dict: "JSON object", str: "string", list: "list", int: "integer"}.get(kind, "number")
 
 
 def _array(values):

@@ -155,34 +155,53 @@ def sweep_figure(results, key, out_dir, name=None, title=None):
 SAME_POINT = ("dimension", "mass_ratio", "alpha", "alpha_g", "size_ratio")
 
 
-def overlay_figures(results_list, out_dir):
-    """Series of several engines on the same axes, for the points they share, with the FP theory."""
+def point_ident(pt):
+    """The point as runs are compared at it: its SAME_POINT parameters (solid_fraction may differ)."""
+    return tuple(pt["parameters"][k] for k in SAME_POINT)
+
+
+def shared_points(results_list):
+    """For each results, the points (point_ident) it shares with at least one other of the list."""
+    idents = [{point_ident(pt) for pt in results["points"]} for results in results_list]
+    return [mine & set().union(*(other for j, other in enumerate(idents) if j != i)) for i, mine in enumerate(idents)]
+
+
+def run_labels(results_list, folders=None):
+    """'engine (scene)' of each results; with the folder where two would read the same."""
+    labels = [f"{r['engine']} ({r['scene']['name']})" for r in results_list]
+    if folders is not None and len(set(labels)) < len(labels):
+        labels = [f"{r['engine']} ({r['scene']['name']}, {f})" for r, f in zip(results_list, folders)]
+    return labels
+
+
+def overlay_figures(results_list, out_dir, labels=None):
+    """Series of several runs (engines, or runs of one scene) on the same axes, for the points
+    they share, with the FP theory."""
+    labels = labels or run_labels(results_list)
     paths = []
     for key, (ylabel, curve, logy) in PANELS.items():
         groups = {}
-        for results in results_list:
+        for run, results in enumerate(results_list):
             for pt in results["points"]:
                 if pt["series"].get(key) and pt["series"].get("t_star"):
-                    ident = tuple(pt["parameters"][k] for k in SAME_POINT)
-                    groups.setdefault(ident, []).append((results, pt))
-        shared = {ident: members for ident, members in groups.items()
-                  if len({r["engine"] + r["scene"]["name"] for r, _ in members}) > 1}
+                    groups.setdefault(point_ident(pt), []).append((run, results, pt))
+        shared = {ident: members for ident, members in groups.items() if len({run for run, _, _ in members}) > 1}
         if not shared:
             continue
         fig, ax = plt.subplots(figsize=(6.4, 4.6))
         for i, (ident, members) in enumerate(sorted(shared.items())):
             params = dict(zip(SAME_POINT, ident))
-            for j, (results, pt) in enumerate(members):
+            for j, (run, results, pt) in enumerate(members):
                 s = pt["series"]
                 x = np.asarray(s["t_star"], dtype=float)
                 ax.errorbar(x, s[key], yerr=s.get(key + "_stderr"), fmt="os^v"[j % 4], ms=3, capsize=2,
                             color=f"C{(i * len(members) + j) % 10}",
-                            label=f"{results['engine']} ({results['scene']['name']}), α={params['alpha']:g}")
+                            label=f"{labels[run]}, α={params['alpha']:g}")
             if curve is not None:
                 p = Parameters(**params)
-                xs = np.geomspace(min(min(pt["series"]["t_star"]) for _, pt in members),
-                                  max(max(pt["series"]["t_star"]) for _, pt in members), 150)
-                ax.plot(xs, curve(xs, p, members[0][0]["scene"]["run"]["initial_temperature_ratio"]), "k-", lw=1)
+                xs = np.geomspace(min(min(pt["series"]["t_star"]) for _, _, pt in members),
+                                  max(max(pt["series"]["t_star"]) for _, _, pt in members), 150)
+                ax.plot(xs, curve(xs, p, members[0][1]["scene"]["run"]["initial_temperature_ratio"]), "k-", lw=1)
         ax.set_xscale("log")
         if logy:
             ax.set_yscale("log")

@@ -1,5 +1,6 @@
 """A results folder → figures and a short Markdown report with the deviations from theory."""
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +10,8 @@ from ..errors import GranbrownError
 from ..parameters import Parameters
 from ..results import read_results
 from ..theory import finite_mass
-from .figures import PANELS, SAME_POINT, SWEEP_PANELS, overlay_figures, series_figure, sweep_figure, velocity_figure
+from .figures import (PANELS, SAME_POINT, SWEEP_PANELS, overlay_figures, point_ident, run_labels, series_figure,
+                      shared_points, sweep_figure, velocity_figure)
 from .paper_figures import paper_figures
 
 #: simulation scalar → theory entries it is compared with (level labels in the table)
@@ -120,14 +122,13 @@ def series_rows(results):
     return rows
 
 
-def engine_rows(results_list):
+def engine_rows(results_list, labels=None):
     """Scalars that several runs measured at the same point: (point, quantity, run A, value ± err,
     run B, value ± err, (A − B)/√(σ_A² + σ_B²))."""
     groups = {}
-    for results in results_list:
+    for results, name in zip(results_list, labels or run_labels(results_list)):
         for pt in results["points"]:
-            ident = tuple(pt["parameters"][k] for k in SAME_POINT)
-            groups.setdefault(ident, []).append((f"{results['engine']} ({results['scene']['name']})", pt))
+            groups.setdefault(point_ident(pt), []).append((name, pt))
     rows = []
     for ident, members in groups.items():
         label = ", ".join(f"{k}={v:g}" for k, v in zip(SAME_POINT, ident))
@@ -140,15 +141,51 @@ def engine_rows(results_list):
     return rows
 
 
+#: most points a message lists of one folder
+LISTED_POINTS = 4
+
+
+def _points_said(results):
+    """A folder's points as a message names them (SAME_POINT parameters, exact)."""
+    idents = sorted({point_ident(pt) for pt in results["points"]})
+    said = ["(" + ", ".join(f"{k}={v!r}" for k, v in zip(SAME_POINT, ident)) + ")" for ident in idents[:LISTED_POINTS]]
+    return " and ".join(said) + (f" and {len(idents) - LISTED_POINTS} more" if len(idents) > LISTED_POINTS else "")
+
+
+def check_shared(folders, results_list):
+    """--compare: one line when no two folders share a point (or a folder is given twice), and
+    a warning naming each folder that shares none with the others."""
+    seen = {}
+    for f in folders:
+        real = f.resolve()
+        if real in seen:
+            raise GranbrownError(f"--compare {f}: the same folder as {seen[real]}; compare other results folders")
+        seen[real] = f
+    shared = shared_points(results_list)
+    keys = ", ".join(SAME_POINT)
+    if not any(shared):
+        listed = "; ".join(f"{f} has {_points_said(r)}" for f, r in zip(folders, results_list))
+        raise GranbrownError(f"--compare: {', '.join(map(str, folders))} share no point (the same {keys}; "
+                             f"solid_fraction may differ), so there is nothing to overlay: {listed}; run one of them "
+                             "at another's point (--set system.KEY=VALUE) or report each alone")
+    for f, r, mine in zip(folders, results_list, shared):
+        if not mine:
+            warnings.warn(f"--compare: {f} shares no point (the same {keys}) with the other folders: it has "
+                          f"{_points_said(r)}; it is left out of the overlays and the engines table")
+
+
 def write_report(folder, compare=()):
     """Regenerate the figures of `folder`/results.json and write `folder`/report.md; with
     `compare` (other results folders), also overlay the points the engines share."""
     folder = Path(folder)
     results = read_results(folder)
-    figures = scene_figures(results, folder)
     if compare:
         others = [read_results(c) for c in compare]
-        figures += overlay_figures([results, *others], folder)
+        check_shared([folder, *map(Path, compare)], [results, *others])
+        labels = run_labels([results, *others], [folder, *compare])
+    figures = scene_figures(results, folder)
+    if compare:
+        figures += overlay_figures([results, *others], folder, labels)
     plan = results["plan"]
     lines = [f"# {results['scene']['name']} ({results['engine']})", "",
              results["scene"].get("description", ""), "",
@@ -178,7 +215,7 @@ def write_report(folder, compare=()):
                   "| point | series | theory | times | mean z | max abs z | at t* |", "|---|---|---|---|---|---|---|"]
         lines += [f"| {a} | {b} | {c} | {n} | {m:+.2f} | {mx:.2f} | {tt:.3g} |" for a, b, c, n, m, mx, tt in srows]
     if compare:
-        erows = engine_rows([results, *others])
+        erows = engine_rows([results, *others], labels)
         if erows:
             lines += ["", "## Engines against each other", "",
                       "| point | quantity | run | value | run | value | difference (σ) |", "|---|---|---|---|---|---|---|"]
