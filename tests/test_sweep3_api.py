@@ -115,6 +115,14 @@ def test_results_load_of_another_type_is_the_apis_own_error():
     _api_error(lambda: granbrown.Results.load(5), "Results.load", "folder")
 
 
+def test_prepare_and_scene_with_overrides_check_theirs_too():
+    _api_error(lambda: api.prepare(THEORY_SCENE, store=5), "prepare", "store")
+    _api_error(lambda: api.prepare(THEORY_SCENE, overrides=[5]), "prepare", "overrides")
+    scene = granbrown.load_scene(THEORY_SCENE)
+    _api_error(lambda: scene.with_overrides([("run.samples", 3)]), "with_overrides", "{'run.samples': 3}")
+    assert scene.with_overrides({"run.samples": 9}).run["samples"] == 9
+
+
 # ---- §5: a scene with a byte-order mark -------------------------------------------------------------
 
 SCENE_TOML = 'name = "bom"\nengine = "theory"\n[system]\ndimension = 3\nmass_ratio = 0.01\nalpha = 0.5\nalpha_g = 0.99\n'
@@ -207,6 +215,14 @@ def test_collapse_advice_does_not_repeat_what_is_in_place(tmp_path, monkeypatch)
         else:
             assert "raise edmd.collapse_time" in message, message
 
+    def gas_collapse(setup, seed):                  # the HCS stage: no tracers, so not their alpha
+        replica._check(K.COLLAPSE, np.zeros(K.N_G), np.zeros(K.N_C, np.int64), setup, "HCS")
+
+    monkeypatch.setattr(edmd_engine, "run_replica", gas_collapse)
+    with pytest.raises(InelasticCollapseError) as caught:
+        run_points(data, tmp_path / "hcs")
+    assert "system.alpha " not in str(caught.value) and "system.alpha_g" in str(caught.value)
+
 
 # ---- §5: report on an analyze folder, --compare without a shared point ------------------------------
 
@@ -252,6 +268,11 @@ def test_compare_where_one_folder_shares_nothing_warns_and_overlays_the_rest(fol
     assert re.search(r"granbrown: warning: .*" + re.escape(str(folders / "B")) + ".*shares no point", err), err
     assert (folders / "A" / "overlay_temperature_ratio.png").exists()          # A and A2, the same scene
     assert "## Engines against each other" in (folders / "A" / "report.md").read_text()
+
+
+def test_compare_of_a_folder_with_itself_is_refused(folders, capsys):
+    _one_line(capsys, ["report", str(folders / "A"), "--compare", str(folders / "A" / ".." / "A")],
+              ["the same folder"])
 
 
 def test_compare_of_two_runs_of_one_scene_overlays_them(folders, capsys):
