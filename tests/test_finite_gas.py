@@ -137,3 +137,14 @@ def test_small_gas_temperature_is_the_finite_gas_s_and_not_the_equilibrium_rule_
     old = theory.hcs_temperature_ratio(pm) * fg.equilibrium_share_factor("temperature", share, tracers)
     assert abs(T - level) < Z * dT, (T, dT, level)
     assert abs(T - old) > Z * dT, (T, dT, old)
+
+
+@pytest.mark.parametrize("gas, tracers, outside", [(100, 1, False), (40, 2, True), (3025, 150, False)])
+def test_the_plan_names_the_finite_gas_level_and_the_checked_range(gas, tracers, outside):
+    from granbrown.api import load_scene, prepare
+    s = load_scene("fig7", ["system.alpha=0.9", f"edmd.gas_particles={gas}", f"edmd.tracers={tracers}"])
+    text = str(prepare(s, store=False).plan.as_dict())
+    share = fg.momentum_share(0.02, gas, tracers)
+    level = fg.temperature_level(s.points()[0], share, tracers)
+    assert f"T_inf/T_g = {level:.4g}" in text
+    assert ("beyond the range the finite-gas theory was checked in" in text) == outside

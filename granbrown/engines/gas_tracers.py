@@ -84,6 +84,12 @@ def finite_gas_theory(p, pm, options, t_star, initial_ratio):
             "gas_particles": options["gas_particles"], "initial_temperature_ratio": initial_ratio}
 
 
+#: where the finite-gas theory was checked against exact hard disks (docs/finite_gas.md: one tracer in
+#: gases of 60 to 400 disks and two in 100, both alpha, at 1.4-2.4 %; and 75 or 150 tracers in 3025
+#: disks, s <= 0.0075 and K s up to 0.72, at 0.2-0.3 %, docs/many_tracers.md)
+FINITE_GAS_CHECKED = {"share": 0.46, "joint_share": 0.51, "many_tracers_share": 0.0075}
+
+
 def plan_finite_gas(pp, p, options, initial_ratio, t_star_max):
     """The plan entry: the finite-gas levels the run will be compared with (at the nominal ε)."""
     share, k = momentum_share(p, options), options["tracers"]
@@ -92,11 +98,17 @@ def plan_finite_gas(pp, p, options, initial_ratio, t_star_max):
     msd = "" if t_star_max is None else (
         f", MSD(t* = {t_star_max:g}) x{finite_gas.correction('msd', p, share, k, [t_star_max], initial_ratio)[0]:.4f}")
     old = finite_gas.equilibrium_share_factor("temperature", share, k)
+    c = FINITE_GAS_CHECKED
+    outside = share > c["share"] or (k * share > c["joint_share"] and share > c["many_tracers_share"])
+    warning = (f"; WARNING: s = {share:.3g}, K s = {k * share:.3g} is beyond the range the finite-gas theory was "
+               f"checked in with exact hard disks (s <= {c['share']:g} and K s <= {c['joint_share']:g}, or "
+               f"s <= {c['many_tracers_share']:g} with many tracers; docs/finite_gas.md): more gas particles"
+               if outside else "")
     pp.on("finite_gas", f"total momentum 0 in a gas of {options['gas_particles']} with {k} tracer(s): each holds "
                         f"s = {100 * share:.2g} % of the mass, and their collective mode drags the gas; compared "
                         f"with the finite-gas theory: T_inf/T_g = {level:.4g} (unbounded gas {unbounded:.4g}, "
                         f"x{level / unbounded:.4f}; the equilibrium rule said x{old:.4f}){msd} "
-                        f"(docs/theory.md, finite gas; the _finite_gas entries of the results' theory)")
+                        f"(docs/theory.md §5.6; the _finite_gas entries of the results' theory){warning}")
 
 
 def finite_gas_factor(point, quantity, t_star=None):

@@ -35,7 +35,7 @@ from ..projection import duration, project_scene
 from ..engines.base import replicas_at_once
 from ..engines.gas_tracers import finite_gas_factor
 from ..results import Results, write_rows
-from .common import command as study_command, plt
+from .common import made_from, command as study_command, plt
 from .many_tracers import PRODUCTION, kept_production
 
 NAME = "accuracy-cost"
@@ -469,8 +469,12 @@ def write_page(out, rows, bl, cases_meta, command):
                 lines.append(f"| {100 * t:g} % | {bold}{engine}{bold} | {setting} | {bold}{duration(cost)}{bold} | "
                              + (f"{100 * check:.2g} %" if math.isfinite(check) else "—") + " |")
         lines.append("")
+    small = out / "finite_gas.csv"          # the finite-gas study's runs, if they are beside this page
+    if small.is_file():
+        from .finite_gas import cost_section, read_rows as finite_rows
+        lines += cost_section(finite_rows(small))
     lines += ["Data: [accuracy_cost.csv](accuracy_cost.csv)."]
-    (out / "accuracy_cost.md").write_text("\n".join(lines) + "\n")
+    (out / "accuracy_cost.md").write_text("\n".join([lines[0], "", made_from(), *lines[1:]]) + "\n")
 
 
 def run(args):

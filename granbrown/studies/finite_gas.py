@@ -24,6 +24,10 @@ from .common import command, plt, prepare, write_page
 NAME = "finite-gas"
 #: how close the theory must come to count as holding, relative (the issue's 1 %)
 HOLDS = 0.01
+#: the paper's protocol at Fig. 7, α = 0.9 (501 gases of 3025 disks, one tracer each; docs/paper.md's run, seed 7):
+#: its relative errors on T∞/T_g and MSD(t* = 10), its collisions per replica (7.46e8 over 1002 replicas)
+PAPER_PROTOCOL = {"N": 3025, "replicas": 501, "T_rel": 0.0246 / 1.1134, "msd_rel": 0.70 / 16.95,
+                  "collisions_per_replica": 7.46e8 / 1002}
 
 
 def add_arguments(parser):
@@ -62,11 +66,71 @@ def row_of(pt, alpha):
            "t_end": t_end, "msd": msd, "msd_stderr": dmsd, "msd_unbounded": msd_unbounded,
            "msd_theory": msd_unbounded * float(finite_gas_factor(pt, "msd", [t_end])[0]),
            "msd_old": msd_unbounded * finite_gas.equilibrium_share_factor("msd", share, k),
-           "wall_core_s": pt.counters["wall_s"]}
+           "wall_core_s": pt.counters["wall_s"], "collisions_per_replica": pt.counters["collisions"] / pt.counters["replicas"],
+           "collisions_per_s": pt.counters["collisions_per_s"]}
     for q in ("T", "msd"):
         for ref in ("theory", "old"):
             row[f"{q}_{ref}_sigma"] = (row[q] - row[f"{q}_{ref}"]) / row[f"{q}_stderr"]
     return row
+
+
+def read_rows(path):
+    """The rows of the finite_gas.csv this study wrote, numbers as numbers."""
+    import csv
+    ints = {"N", "K", "replicas", "trajectories"}
+    with Path(path).open(newline="") as fh:
+        return [{k: int(v) if k in ints else float(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+
+
+def cost_rows(rows, alpha=0.9):
+    """What the paper's Fig. 7 precision costs in a smaller gas with the finite-gas theory applied:
+    replicas for its relative errors on T∞/T_g and MSD (errors scale as 1/√replicas from each run's
+    own), collisions, and the wall time on 2 cores at the cost model's rate (calibration.rate)."""
+    from ..calibration import rate
+    from ..engines.edmd.engine import cells_for
+    phi = 1.0383e-3
+    cells = cells_for({"cell_particles": "auto"}, phi)
+    out = []
+    ref = PAPER_PROTOCOL
+    for r in sorted((r for r in rows if r["K"] == 1 and r["alpha"] == alpha), key=lambda r: -r["N"]):
+        need = r["replicas"] * max((r["T_stderr"] / r["T"] / ref["T_rel"]) ** 2,
+                                   (r["msd_stderr"] / r["msd"] / ref["msd_rel"]) ** 2)
+        replicas = math.ceil(need)
+        collisions = replicas * r["collisions_per_replica"]
+        per_s = rate(("edmd", 2, phi, r["N"], cells))[0]
+        out.append({"N": r["N"], "s": r["s"], "replicas": replicas, "collisions": collisions,
+                    "wall_s": collisions / per_s / 2, "measured_rate": r["collisions_per_s"],
+                    "T_sigma": r["T_theory_sigma"], "msd_sigma": r["msd_theory_sigma"]})
+    per_s = rate(("edmd", 2, phi, ref["N"], cells))[0]
+    collisions = ref["replicas"] * ref["collisions_per_replica"]
+    out.append({"N": ref["N"], "s": finite_gas.momentum_share(0.02, ref["N"], 1), "replicas": ref["replicas"],
+                "collisions": collisions, "wall_s": collisions / per_s / 2, "measured_rate": math.nan,
+                "T_sigma": math.nan, "msd_sigma": math.nan})
+    return out
+
+
+def cost_section(rows, heading="##"):
+    """The page's lines: the paper's Fig. 7 precision by exact small gases, against its own protocol."""
+    from ..projection import duration
+    table = cost_rows(rows)
+    if len(table) < 2:
+        return []
+    ref = table[-1]
+    lines = [f"{heading} What it buys: the paper's Fig. 7 precision from smaller gases", "",
+             f"The paper's protocol (501 gases of 3025 disks, one tracer each, α = 0.9) reaches T∞/T_g to "
+             f"±{100 * PAPER_PROTOCOL['T_rel']:.1f} % and MSD(t* = 10) to ±{100 * PAPER_PROTOCOL['msd_rel']:.1f} %. "
+             "A smaller gas reaches the same relative errors with the replicas below (scaled as 1/√replicas "
+             "from each run's measured errors, docs/finite_gas.md), compared with its own finite-gas theory. "
+             "Wall times on 2 cores at the cost model's rate (`granbrown show` projects the same; the paper's "
+             "protocol measured 24.6 min on an earlier machine and 71 min here, docs/paper.md). The theory is "
+             "checked at these sizes to the errors of finite_gas.md (1.4–2.4 %), not to 1 %.", "",
+             "| N | s = M/M_tot | replicas | collisions | projected wall (2 cores) | × the paper's protocol | "
+             "T∞/T_g vs theory (σ) | MSD vs theory (σ) |", "|---|---|---|---|---|---|---|---|"]
+    for r in table:
+        sig = lambda v: "—" if not math.isfinite(v) else f"{v:+.1f}"  # noqa: E731
+        lines.append(f"| {r['N']} | {r['s']:.3f} | {r['replicas']} | {r['collisions']:.3g} | {duration(r['wall_s'])} | "
+                     f"{r['wall_s'] / ref['wall_s']:.2f} | {sig(r['T_sigma'])} | {sig(r['msd_sigma'])} |")
+    return lines + [""]
 
 
 def figure(rows, path):
@@ -154,7 +218,7 @@ def run(args):
                    f"{100 * max(r['T_stderr'] / r['T'] for r in rows):.1f} %, so a 1 % certificate needs errors below "
                    "0.5 %, which these runs do not reach)." if holds else
                    "No point agrees to 1 % within 2σ at these errors."),
-              "", "![finite gases](finite_gas.png)", "", "Data: [finite_gas.csv](finite_gas.csv)."]
+              "", "![finite gases](finite_gas.png)", "", *cost_section(rows), "Data: [finite_gas.csv](finite_gas.csv)."]
     write_page(out / "finite_gas.md", lines)
     print("\n".join(lines))
 
