@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import matplotlib.ticker
 import numpy as np
 
 from .. import theory
@@ -149,7 +150,9 @@ def figure(rows, path):
             p = theory.at_epsilon(Parameters(2, 0.02, alpha, 0.99), float(np.mean([r["epsilon_measured"] for r in rs])))
             curve = [finite_gas.correction("temperature", p, v, 1) if q == "T" else
                      finite_gas.correction("msd", p, v, 1, [10.0])[0] for v in s]
-            ax.plot(s, curve, "-", color=color, lw=1.2, label=f"finite-gas theory, α = {alpha:g}")
+            ax.plot(s, curve, "-", color=color, lw=1.2, label=f"finite-gas theory, α = {alpha:g} (mean ε of its runs)")
+            ax.plot(x, [r[f"{q}_theory"] for r in rs] / ref, "_", color=color, ms=12, mew=2,
+                    label=f"finite-gas theory at each run's ε, α = {alpha:g}")
         many = [r for r in rows if r["K"] > 1]
         for r in many:
             ref = r[f"{q}_unbounded"]
@@ -160,6 +163,9 @@ def figure(rows, path):
         old = [finite_gas.equilibrium_share_factor("temperature" if q == "T" else "msd", v, 1) for v in s]
         ax.plot(s, old, "k--", lw=1, label="equilibrium rule (1 − s)" + ("" if q == "T" else "²"))
         ax.set(xscale="log", xlabel="s = M/M_tot (one tracer's share of the mass)", ylabel=label)
+        ax.set_xticks([0.1, 0.15, 0.2, 0.3, 0.4, 0.5])
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
     fig.suptitle("The Fig. 7 tracer (Δ = 0.02, α_g = 0.99, nσ² = 1.32×10⁻³) in finite gases of exact hard disks")
@@ -196,7 +202,7 @@ def run(args):
             "equilibrium rule | σ | MSD(t*max) edmd | finite-gas theory (FP) | σ | equilibrium rule | σ |")
     lines = ["# Finite gases: the tracers' share of the momentum, measured", "",
              f"Regenerate: `{command(NAME, *_options(args))}` ({sum(r['wall_core_s'] for r in rows) / 3600:.2f} "
-             "core-hours of edmd). The theory is docs/theory.md §7; every level at the run's measured ε. T∞/T_g "
+             "core-hours of edmd). The theory is docs/theory.md §5.6; every level at the run's measured ε. T∞/T_g "
              "against the finite-Δ Sonine level of the finite gas, the MSD against the finite gas's Fokker–Planck "
              "curve (Eq. (2.26) for the unbounded gas, which the DSMC exceeds by an O(Δ) 0.8 %, docs/many_tracers.md). "
              "Errors are one standard error; σ = (edmd − reference)/error.", "", head,
