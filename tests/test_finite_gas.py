@@ -148,3 +148,20 @@ def test_the_plan_names_the_finite_gas_level_and_the_checked_range(gas, tracers,
     level = fg.temperature_level(s.points()[0], share, tracers)
     assert f"T_inf/T_g = {level:.4g}" in text
     assert ("beyond the range the finite-gas theory was checked in" in text) == outside
+
+
+def test_sigma_lines_of_a_finite_gas_are_against_its_own_level():
+    """The σ lines `granbrown run` prints and report.md writes: an MD point (momentum_share in its
+    scalars) against the *_finite_gas levels only; a point of the unbounded gas against the others."""
+    from granbrown.report.markdown import comparison_rows
+    theory_ = {"temperature_ratio_sonine": 1.17, "temperature_ratio_sonine_finite_gas": 0.74,
+               "temperature_ratio_maxwell": 1.171, "temperature_ratio_fp": 1.168}
+    md = {"parameters": {"alpha": 0.9}, "theory": theory_,
+          "scalars": {"temperature_ratio_plateau": 0.76, "temperature_ratio_plateau_stderr": 0.017,
+                      "momentum_share": 0.336}}
+    rows = comparison_rows({"points": [md]})
+    assert [r[2] for r in rows] == ["temperature_ratio_sonine_finite_gas"]
+    assert rows[0][-1] == pytest.approx((0.76 - 0.74) / 0.017)
+    dsmc = {**md, "scalars": {"temperature_ratio_plateau": 1.17, "temperature_ratio_plateau_stderr": 0.002}}
+    assert [r[2] for r in comparison_rows({"points": [dsmc]})] == ["temperature_ratio_sonine", "temperature_ratio_maxwell",
+                                                                    "temperature_ratio_fp"]

@@ -85,7 +85,7 @@ def finite_gas_theory(p, pm, options, t_star, initial_ratio):
 
 
 #: where the finite-gas theory was checked against exact hard disks (docs/finite_gas.md: one tracer in
-#: gases of 60 to 400 disks and two in 100, both alpha, at 1.4-2.4 %; and 75 or 150 tracers in 3025
+#: gases of 60 to 400 disks and two in 100, both alpha, at 1.2-2.5 %; and 75 or 150 tracers in 3025
 #: disks, s <= 0.0075 and K s up to 0.72, at 0.2-0.3 %, docs/many_tracers.md)
 FINITE_GAS_CHECKED = {"share": 0.46, "joint_share": 0.51, "many_tracers_share": 0.0075}
 

@@ -117,6 +117,7 @@ def cost_section(rows, heading="##"):
     if len(table) < 2:
         return []
     ref = table[-1]
+    rel = [r["T_stderr"] / r["T"] for r in rows]
     lines = [f"{heading} What it buys: the paper's Fig. 7 precision from smaller gases", "",
              f"The paper's protocol (501 gases of 3025 disks, one tracer each, α = 0.9) reaches T∞/T_g to "
              f"±{100 * PAPER_PROTOCOL['T_rel']:.1f} % and MSD(t* = 10) to ±{100 * PAPER_PROTOCOL['msd_rel']:.1f} %. "
@@ -124,7 +125,8 @@ def cost_section(rows, heading="##"):
              "from each run's measured errors, docs/finite_gas.md), compared with its own finite-gas theory. "
              "Wall times on 2 cores at the cost model's rate (`granbrown show` projects the same; the paper's "
              "protocol measured 24.6 min on an earlier machine and 71 min here, docs/paper.md). The theory is "
-             "checked at these sizes to the errors of finite_gas.md (1.4–2.4 %), not to 1 %.", "",
+             f"checked at these sizes to the errors of finite_gas.md ({100 * min(rel):.1f}–{100 * max(rel):.1f} % on "
+             "T∞/T_g), not to 1 %.", "",
              "| N | s = M/M_tot | replicas | collisions | projected wall (2 cores) | × the paper's protocol | "
              "T∞/T_g vs theory (σ) | MSD vs theory (σ) |", "|---|---|---|---|---|---|---|---|"]
     for r in table:
