@@ -30,10 +30,12 @@ class PointPlan:
     simulated: dict = field(default_factory=dict)   # effect -> why it is on
     skipped: dict = field(default_factory=dict)     # effect -> why it is off
     #: the run store (engines/run_store.py): the point's fingerprint (None: not in a store), what it
-    #: needs a kept run to have recorded, and the kept run it reuses instead of simulating (or None)
+    #: needs a kept run to have recorded, the kept run it reuses instead of simulating (or None), and
+    #: why a run kept under its fingerprint is damaged (simulated again and replaced; or None)
     run_key: str | None = None
     needs: tuple = ()
     reuse: dict | None = None
+    damaged: str | None = None
 
     def on(self, effect, why):
         """Turn an effect on (or restate why it is on); it leaves the skipped list."""

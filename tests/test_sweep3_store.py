@@ -118,7 +118,7 @@ def _redone_once(capsys, scene, store, ref, out, words):
     assert all(w in warned[0] for w in words) and "--resume" not in warned[0], warned[0]
     assert not any("Traceback" in line for line in err)
     got = _series(out)
-    assert got["run_store"]["reused"] is False
+    assert got["run_store"]["reused"] is False and got["run_store"]["replaced_damaged"]
     assert got["series"]["temperature_ratio"] == ref["series"]["temperature_ratio"]
     assert not list(Path(out).rglob("*.copying"))
     code, err = _run(capsys, scene, out.with_name(out.name + "-again"), "--store", str(store))
@@ -246,12 +246,24 @@ def test_a_missing_replica_file_is_said_not_silently_skipped(kept, tmp_path, cap
 
 # --- §1: a damaged checkpoint on --resume is named, and its unit redone ----------------------------
 
-def test_resume_with_a_cut_dsmc_chunk_redoes_that_chunk(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def dsmc_run(tmp_path_factory):
+    """The tiny dsmc scene run once (4 chunks of 2 batches): (scene path, its folder, its results)."""
+    root = tmp_path_factory.mktemp("dsmc")
+    scene = _scene(root, DSMC)
+    assert main(["run", str(scene), "--out", str(root / "out"), "--quiet"]) == 0
+    return scene, root / "out", _series(root / "out")
+
+
+def _folder_copy(run, tmp):
+    scene, out, ref = run
+    shutil.copytree(out, tmp / "out")
+    return scene, tmp / "out", ref
+
+
+def test_resume_with_a_cut_dsmc_chunk_redoes_that_chunk(dsmc_run, tmp_path, capsys):
     """Issue: --resume of a dsmc folder whose chunk_0000.npz was cut by hand: BadZipFile."""
-    scene = _scene(tmp_path, DSMC)
-    out = tmp_path / "out"
-    assert _run(capsys, scene, out)[0] == 0
-    ref = _series(out)
+    scene, out, ref = _folder_copy(dsmc_run, tmp_path)
     chunks = out / "dsmc_point_00"
     stamps = {p.name: p.stat().st_mtime_ns for p in chunks.glob("chunk_*.npz")}
     assert len(stamps) == 4
@@ -266,11 +278,8 @@ def test_resume_with_a_cut_dsmc_chunk_redoes_that_chunk(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("damage", ["empty", "garbage", "cut at 90 %", "an array missing"])
-def test_resume_with_other_damage_to_a_dsmc_chunk(tmp_path, capsys, damage):
-    scene = _scene(tmp_path, DSMC)
-    out = tmp_path / "out"
-    assert _run(capsys, scene, out)[0] == 0
-    ref = _series(out)
+def test_resume_with_other_damage_to_a_dsmc_chunk(dsmc_run, tmp_path, capsys, damage):
+    scene, out, ref = _folder_copy(dsmc_run, tmp_path)
     path = out / "dsmc_point_00" / "chunk_0002.npz"
     if damage == "empty":
         path.write_bytes(b"")
@@ -414,6 +423,22 @@ def test_md_replicas_beyond_its_seeds_are_refused_at_plan_time_without_the_store
     assert main(["show", str(scene), "--no-store"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "md.replicas" in err[0] and "40000" in err[0], err
+
+
+def test_an_md_target_beyond_its_seeds_names_a_target_that_runs(tmp_path, capsys):
+    """Variant: md's limit is its seeds (29 999 replicas at one point); the refusal names the
+    smallest target error a run reaches, and that one is planned."""
+    scene = tmp_path / "md.toml"
+    scene.write_text('name = "md-target"\nengine = "md"\n[system]\ndimension = 2\nmass_ratio = 0.2\nalpha = 0.8\n'
+                     'alpha_g = 0.95\nsolid_fraction = 0.05\n[run]\nt_star_max = 0.5\nsamples = 4\n'
+                     'target_error = 0.001\n[md]\ngas_particles = 150\ntracers = 1\n')
+    capsys.readouterr()
+    assert main(["show", str(scene), "--no-store"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "md.replicas" in err[0] and "29999" in err[0], err
+    reachable = err[0].split("run.target_error >= ")[1].split(",")[0]
+    assert main(["show", str(scene), "--no-store", "--set", f"run.target_error={reachable}"]) == 0
+    assert "md.replicas = " in capsys.readouterr().out
 
 
 def test_the_store_look_up_costs_little_beside_the_plan(tmp_path):

@@ -25,6 +25,7 @@ import warnings
 from datetime import datetime, timezone
 from pathlib import Path
 
+from ..parallel import is_root
 from .checkpoints import fingerprint
 
 ENV = "GRANBROWN_STORE"
@@ -50,25 +51,44 @@ def point_key(engine, replica_fingerprints) -> str:
     return fingerprint({"engine": engine, "replicas": list(replica_fingerprints)})
 
 
-def find(store, engine, key, needs=()):
-    """The entry kept as `key` (its entry.json, with `path`), or None: none kept, an unfinished
-    copy, a file missing, or not recording all of `needs`."""
+def examine(store, engine, key, needs=()):
+    """(the entry kept as `key`, its entry.json with `path`; None) when it can be reused; (None, why)
+    when one is kept but damaged: its entry.json unreadable, or a file missing or of another size
+    than when it was kept; (None, None) when none is kept (or an unfinished copy), or it does not
+    record all of `needs`. Cheap (a stat per file): each file is read and checked when reused."""
     folder = Path(store) / engine / key
+    if not (folder / ENTRY).exists():
+        return None, None
     try:
         entry = json.loads((folder / ENTRY).read_text())
-    except (OSError, ValueError):
-        return None
-    if not isinstance(entry, dict) or entry.get("fingerprint") != key:
-        return None
-    if not set(needs) <= set(entry.get("recorded", ())) or not all((folder / rel).is_file()
-                                                                   for rel in entry.get("files", ())):
-        return None
-    return {**entry, "path": str(folder)}
+    except (OSError, ValueError) as err:
+        return None, f"its {ENTRY} is not readable ({type(err).__name__})"
+    if not (isinstance(entry, dict) and entry.get("fingerprint") == key
+            and all(isinstance(entry.get(k), list) and all(isinstance(f, str) for f in entry[k])
+                    for k in ("files", "recorded"))):
+        return None, f"its {ENTRY} is not that of run {key}"
+    if not set(needs) <= set(entry["recorded"]):
+        return None, None
+    sizes = entry.get("sizes") if isinstance(entry.get("sizes"), dict) else {}
+    for rel in entry["files"]:
+        try:
+            size = (folder / rel).stat().st_size
+        except OSError:
+            return None, f"{rel} is missing"
+        if rel in sizes and size != sizes[rel]:
+            return None, f"{rel} is {size} bytes, kept with {sizes[rel]}"
+    return {**entry, "path": str(folder)}, None
+
+
+def find(store, engine, key, needs=()):
+    """The entry kept as `key` (its entry.json, with `path`) when it can be reused (examine), or None."""
+    return examine(store, engine, key, needs)[0]
 
 
 def look_up(plan, scene):
-    """Each point plan's run_key and needs (from its engine's run_key) and reuse (the entry kept
-    in plan.store, or None); points of an engine that keeps no runs are left as they are."""
+    """Each point plan's run_key and needs (from its engine's run_key), reuse (the entry kept in
+    plan.store, or None) and damaged (why a kept entry cannot be reused, or None); points of an
+    engine that keeps no runs are left as they are."""
     from . import engine_class
     cls = engine_class(scene.engine)
     for index, (p, pp) in enumerate(zip(scene.points(), plan.points)):
@@ -76,12 +96,28 @@ def look_up(plan, scene):
         if found is None:
             continue
         pp.run_key, pp.needs = found[0], tuple(found[1])
-        pp.reuse = find(plan.store, scene.engine, pp.run_key, pp.needs)
+        pp.reuse, pp.damaged = examine(plan.store, scene.engine, pp.run_key, pp.needs)
+
+
+def set_damaged(pp, why):
+    """The kept run the point plan was to reuse is damaged (`why`, found when its files were read):
+    the point is simulated and the entry replaced."""
+    pp.reuse, pp.damaged = None, why
+
+
+def warn_damaged(plan, pp, index):
+    """One line, before a point whose kept run is damaged is simulated: the entry and why."""
+    if plan.store is not None and pp.damaged and is_root():
+        warnings.warn(f"the run store entry {Path(plan.store) / plan.engine / pp.run_key} is damaged ({pp.damaged}): "
+                      f"point {index + 1} simulated again, and the entry replaced")
 
 
 def says(store, engine, pp) -> str:
     """The plan's sentence for a point with a run_key."""
     entry = pp.reuse
+    if entry is None and pp.damaged:
+        return (f"run {pp.run_key} kept in {Path(store) / engine / pp.run_key} is damaged ({pp.damaged}): simulated "
+                "again, and the entry replaced")
     if entry is None:
         return f"no run {pp.run_key} kept: simulated, then kept in {Path(store) / engine / pp.run_key}"
     return (f"reuses run {pp.run_key}, made by scene {entry['scene']!r} ({entry['source']}, its point "
@@ -90,28 +126,32 @@ def says(store, engine, pp) -> str:
 
 
 def restore(pp, folder) -> list[Path]:
-    """Copy the files of the run the point plan reuses into `folder` (the engine then checks each
-    replica's fingerprint there)."""
+    """Copy the files of the run the point plan reuses into `folder`, each whole or not at all (the
+    engine has read and checked them in the store first)."""
     entry, folder = pp.reuse, Path(folder)
     paths = []
     for rel in entry["files"]:
         dst = folder / rel
         dst.parent.mkdir(parents=True, exist_ok=True)
         tmp = dst.with_name(dst.name + ".copying")
-        shutil.copyfile(Path(entry["path"]) / rel, tmp)
-        os.replace(tmp, dst)
+        try:
+            shutil.copyfile(Path(entry["path"]) / rel, tmp)
+            os.replace(tmp, dst)
+        finally:
+            tmp.unlink(missing_ok=True)
         paths.append(dst)
     return paths
 
 
 def keep(plan, pp, scene, index, files, recorded, out_dir):
-    """Keep a simulated point's files ({relative name: path}) as run pp.run_key; its entry names the
-    scene, the point, the run folder and what the files record. Returns the entry's folder, or None
-    (no store, or it cannot be written: a warning, the run's results are written as usual)."""
+    """Keep a simulated point's files ({relative name: path}) as run pp.run_key (replacing a damaged
+    one); its entry names the scene, the point, the run folder, what the files record and their
+    sizes. Returns the entry's folder, or None (no store, or it cannot be written: a warning, the
+    run's results are written as usual)."""
     if plan.store is None or pp.run_key is None:
         return None
     final = Path(plan.store) / scene.engine / pp.run_key
-    if find(plan.store, scene.engine, pp.run_key, recorded) is not None:
+    if not pp.damaged and find(plan.store, scene.engine, pp.run_key, recorded) is not None:
         return final
     tmp = final.with_name(f".{pp.run_key}.{os.getpid()}.tmp")
     try:
@@ -123,9 +163,9 @@ def keep(plan, pp, scene, index, files, recorded, out_dir):
         entry = {"fingerprint": pp.run_key, "engine": scene.engine, "scene": scene.name, "source": scene.source,
                  "point": index, "parameters": p.to_dict(), "run_folder": str(Path(out_dir).resolve()),
                  "kept": datetime.now(timezone.utc).isoformat(timespec="seconds"), "files": list(files),
-                 "recorded": sorted(recorded)}
+                 "sizes": {rel: (tmp / rel).stat().st_size for rel in files}, "recorded": sorted(recorded)}
         (tmp / ENTRY).write_text(json.dumps(entry, indent=1))
-        if final.exists():                 # an unfinished copy, or another one of the same run
+        if final.exists():                 # an unfinished or damaged copy, or another one of the same run
             shutil.rmtree(final)
         os.replace(tmp, final)
     except OSError as err:
@@ -144,4 +184,5 @@ def record(plan, pp, kept=None):
     if pp.reuse is not None:
         keys = ("scene", "source", "point", "run_folder", "kept", "path")
         return {"fingerprint": pp.run_key, "reused": True, **{k: pp.reuse[k] for k in keys}}
-    return {"fingerprint": pp.run_key, "reused": False, "kept_in": None if kept is None else str(kept)}
+    out = {"fingerprint": pp.run_key, "reused": False, "kept_in": None if kept is None else str(kept)}
+    return {**out, "replaced_damaged": pp.damaged} if pp.damaged else out

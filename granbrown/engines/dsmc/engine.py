@@ -17,7 +17,7 @@ from ...parallel import distribute, threads_per_rank, world
 from ...progress import progress
 from ...validation import is_in, is_integer, is_one_of, is_positive
 from ..base import Engine, PointResult, Work
-from ..checkpoints import check_fingerprint, fingerprint, save_npz
+from ..checkpoints import DamagedFile, check_fingerprint, fingerprint, read_npz, redo_warning, save_npz
 from . import batches, kernel
 from .rng import point_seed
 
@@ -198,19 +198,34 @@ _CHUNK_ARRAYS = ("w2", "w4", "r2", "counters", "speeds")
 
 
 def _run_chunk(su, seed, bounds, first, last, keep_speeds, path, settings, resume):
-    """Batches [first, last) of a point (seed: its point_seed), from their checkpoint when resuming,
-    else run and saved."""
+    """Batches [first, last) of a point (seed: its point_seed), from their checkpoint when resuming
+    (a damaged one is named and run again), else run and saved."""
     path = Path(path)
     if resume and path.exists():
-        with np.load(path) as data:
+        try:
+            data = read_npz(path, ("fingerprint", *_CHUNK_ARRAYS, "first", "last", "wall"))
             check_fingerprint(data["fingerprint"], settings, path, "dsmc chunk")
-            return {k: data[k] for k in (*_CHUNK_ARRAYS, "first", "last", "wall")}
+            _check_chunk(path, data, su.out_tau.shape[0], bounds, first, last, keep_speeds)
+            return data
+        except DamagedFile as err:
+            redo_warning(err, f"its batches {first} to {last - 1}")
     start = time.perf_counter()
     sums, counters, speeds = batches.run_chunk(su, seed, bounds, first, last, keep_speeds)
     chunk = {**sums, "counters": counters, "speeds": speeds, "first": np.array(first), "last": np.array(last),
              "wall": np.array(time.perf_counter() - start)}
     save_npz(path, fingerprint=settings, **chunk)
     return chunk
+
+
+def _check_chunk(path, data, outputs, bounds, first, last, keep_speeds):
+    """DamagedFile unless the chunk's arrays are those of batches [first, last) at `outputs` output times."""
+    batches_in, trajectories = last - first, int(bounds[last] - bounds[first]) if keep_speeds else 0
+    shapes = {"w2": (batches_in, outputs), "w4": (batches_in, outputs), "r2": (batches_in, outputs),
+              "counters": (batches_in, 3), "speeds": (trajectories,), "first": (), "last": (), "wall": ()}
+    wrong = [k for k, shape in shapes.items() if data[k].shape != shape]
+    if wrong or int(data["first"]) != first or int(data["last"]) != last:
+        raise DamagedFile(path, f"its arrays ({', '.join(wrong) or 'first, last'}) are not those of batches "
+                                f"{first} to {last - 1} at {outputs} output times")
 
 
 def _advance(bar, chunk, bounds):

@@ -14,13 +14,13 @@ from analysis.dumps import Trajectory, per_atom_samples
 from analysis.ensemble import tracer_series
 from ... import theory
 from ...errors import ParameterError, SceneError
-from ...parallel import is_root
+from ...parallel import is_root, world
 from ...progress import progress
 from ...theory.hydrodynamics import box_length, number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
 from .. import run_store
 from ..base import Engine, PointResult, Work, replicas_at_once
-from ..checkpoints import check_fingerprint, fingerprint, save_npz
+from ..checkpoints import DamagedFile, check_fingerprint, fingerprint, read_npz, redo_warning, save_npz
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, combined_rate, hcs_verdict, ignored_run_keys,
                            momentum_share, plan_correlated_collisions, plan_finite_gas_momentum, stream_seed,
                            tracer_gas_density, tracer_observables, validate_tracers)
@@ -200,11 +200,17 @@ class EDMDEngine(Engine):
         folder = self._folder(index)
         folder.mkdir(parents=True, exist_ok=True)
         paths = [folder / f"replica_{r:04d}.npz" for r in range(o["replicas"])]
+        records = None
         if pp.reuse is not None:                      # the plan found this point in the run store
-            if not is_root():
-                return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
-            run_store.restore(pp, folder)
-        else:
+            records, why = _kept_records(pp.reuse, setup, settings) if is_root() else (None, None)
+            if world().bcast(why) is None:            # every rank: rank 0's verdict on the kept files
+                if not is_root():
+                    return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
+                run_store.restore(pp, folder)
+            else:
+                run_store.set_damaged(pp, why)
+        if records is None:
+            run_store.warn_damaged(self.plan, pp, index)
             bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
             done = run_replicas(_run_and_save, [(setup, s, str(path), f, self.resume)
                                                 for s, path, f in zip(seeds, paths, settings)],
@@ -212,7 +218,7 @@ class EDMDEngine(Engine):
             bar.close()
             if done is None:
                 return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
-        records = [_load(path, f) for path, f in zip(paths, settings)]
+            records = [_load(path, setup, f) for path, f in zip(paths, settings)]
         kept = None
         if pp.reuse is None:
             recorded = [k for k in _ARRAYS + _OPTIONAL if all(k in rec for rec in records)]
@@ -341,23 +347,72 @@ _ARRAYS = ("ids", "positions", "velocities", "gas_temperature", "history_clock",
 _OPTIONAL = ("local_flow", "flow_modes")
 
 
+#: what _results reads of a replica's record besides its arrays
+_RECORD_KEYS = ("counters", "wall_s", "max_overlap", "gas_check", "production_check", "cells_per_side")
+
+
 def _run_and_save(setup, seed, path, settings, resume):
     """One replica, saved atomically (a killed run keeps every finished replica); with resume,
-    a replica already saved with these settings (set-up and seed) is not run again."""
+    a replica already saved with these settings (set-up and seed) is not run again, and a damaged
+    one is named and run again."""
     if resume and Path(path).exists():
-        with np.load(path) as data:
-            check_fingerprint(data["fingerprint"], settings, path, "edmd replica")
-        return path
+        try:
+            _load(path, setup, settings)
+            return path
+        except DamagedFile as err:
+            redo_warning(err, "this replica")
     rec = run_replica(setup, seed)
     scalars = {k: v for k, v in rec.items() if k not in _ARRAYS + _OPTIONAL}
     return save_npz(path, fingerprint=settings, record=json.dumps(scalars),
                     **{k: rec[k] for k in _ARRAYS + _OPTIONAL})
 
 
-def _load(path, settings):
-    with np.load(path) as data:
-        check_fingerprint(data["fingerprint"], settings, path, "edmd replica")
-        rec = json.loads(str(data["record"]))
-        rec.update({k: data[k] for k in _ARRAYS + _OPTIONAL if k in data})
+def _load(path, setup, settings, check=check_fingerprint):
+    """A replica's record, read whole from `path`: its fingerprint checked (`check(stored, settings,
+    path, what)`), then its arrays against the set-up (DamagedFile when they do not cover it)."""
+    data = read_npz(path, ("fingerprint", "record", *_ARRAYS), _OPTIONAL)
+    check(data.pop("fingerprint"), settings, path, "edmd replica")
+    try:
+        rec = json.loads(str(data.pop("record")))
+    except ValueError as err:
+        raise DamagedFile(path, f"its record is not JSON ({err})") from None
+    if not isinstance(rec, dict) or not set(_RECORD_KEYS) <= set(rec):
+        raise DamagedFile(path, f"its record lacks some of {', '.join(_RECORD_KEYS)}")
+    frames, shape = len(setup.out_clock), (setup.tracers, setup.dimension)
+    held = {k: data[k].shape for k in ("positions", "velocities", "gas_temperature", "local_flow", "flow_modes")
+            if k in data}
+    if any(s[:1] != (frames,) for s in held.values()):
+        counts = sorted({max(s[0] - 1, 0) if s else 0 for s in held.values()})
+        raise DamagedFile(path, f"its arrays hold {' or '.join(map(str, counts))} output times after the start, the "
+                                f"point reads {frames - 1}")
+    wrong = [k for k in ("positions", "velocities", "local_flow") if k in held and held[k][1:] != shape]
+    if data["ids"].shape != shape[:1] or wrong:
+        raise DamagedFile(path, f"its arrays ({', '.join(wrong) or 'ids'}) are not of {setup.tracers} tracer(s) in "
+                                f"d = {setup.dimension}")
+    clock, log_t = data["history_clock"], data["history_log_temperature"]
+    if clock.ndim != 1 or clock.size < 2 or log_t.shape != clock.shape:
+        raise DamagedFile(path, f"its gas history ({clock.shape} times, {log_t.shape} temperatures) is not one")
+    rec.update(data)
     return rec
 
+
+def _kept_records(entry, setup, settings):
+    """(records, None) of the run the plan reuses, each replica's file in the store read whole and
+    checked (its fingerprint, the output times and tracers it covers), or (None, why) for the first
+    one that is damaged."""
+    folder = Path(entry["path"])
+    names = [f"replica_{r:04d}.npz" for r in range(len(settings))]
+    if list(entry["files"]) != names:
+        return None, f"it names {len(entry['files'])} replica files, not the point's {len(settings)}"
+    records = []
+    for name, f in zip(names, settings):
+        try:
+            records.append(_load(folder / name, setup, f, check=_kept_fingerprint))
+        except DamagedFile as err:
+            return None, f"{name}: {err.why}"
+    return records, None
+
+
+def _kept_fingerprint(stored, expected, path, what):
+    if str(stored) != str(expected):
+        raise DamagedFile(path, f"it holds the fingerprint {stored} of another replica or setting, not {expected}")

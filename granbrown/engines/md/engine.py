@@ -1,22 +1,23 @@
 """The `md` engine: a LAMMPS 2D granular gas with heavy tracers; dumps → the shared observables."""
 from __future__ import annotations
 
-import json
 import math
+import warnings
+from pathlib import Path
 
 import numpy as np
 
 from analysis import observables as obs
 from analysis.dumps import read_dump, read_thermo
 from ... import theory
-from ...errors import DomainError, MDError, ParameterError, SceneError
-from ...parallel import is_root
+from ...errors import DomainError, DumpError, MDError, ParameterError, SceneError
+from ...parallel import is_root, world
 from ...progress import progress
 from ...theory.hydrodynamics import number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
 from .. import run_store
 from ..base import Engine, PointResult, Work, replicas_at_once
-from ..checkpoints import check_fingerprint
+from ..checkpoints import DamagedFile, read_json
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, hcs_verdict, ignored_run_keys,
                            momentum_share, plan_correlated_collisions, plan_finite_gas_momentum, replica_seed,
                            tracer_gas_density, tracer_observables, validate_tracers)
@@ -166,22 +167,26 @@ class MDEngine(Engine):
         point = self.out_dir / f"md_point_{index:02d}"
         folders = [point / f"replica_{r:03d}" for r in range(o["replicas"])]
         seeds = [replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
+        replicas = None                               # (record, trajectory, history) of each
         if pp.reuse is not None:                      # the plan found this point in the run store
-            if not is_root():
-                return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
-            run_store.restore(pp, point)
-            records = [_kept_record(f / names.DONE, replica_fingerprint(setup, s)) for f, s in zip(folders, seeds)]
-        else:
+            replicas, why = _kept_replicas(pp.reuse, setup, seeds) if is_root() else (None, None)
+            if world().bcast(why) is None:            # every rank: rank 0's verdict on the kept files
+                if not is_root():
+                    return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
+                run_store.restore(pp, point)
+            else:
+                run_store.set_damaged(pp, why)
+        if replicas is None:
+            run_store.warn_damaged(self.plan, pp, index)
             bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
             done = run_replicas(run_replica, [(setup, f, s, self.resume) for f, s in zip(folders, seeds)],
                                 o["workers"], bar, group=o["ranks_per_replica"], what="md replicas")
             bar.close()
             if done is None:
                 return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
-            records = [done[r] for r in range(o["replicas"])]
-        # rank 0 (or the only process) reads the dumps LAMMPS wrote
-        trajs = [read_dump(f / names.PRODUCTION_DUMP, contact.dt, atom_type=names.TRACER_TYPE) for f in folders]
-        thermos = [read_thermo(f / names.PRODUCTION_HISTORY) for f in folders]
+            # rank 0 (or the only process) reads the dumps LAMMPS wrote
+            replicas = [(done[r], *_read_outputs(f, contact.dt)) for r, f in enumerate(folders)]
+        records, trajs, thermos = (list(column) for column in zip(*replicas))
         vcm_max = max(check_momentum(th, f) for f, th in zip(folders, thermos))
         result = self._results(p, pp, setup, n, records, trajs, thermos, vcm_max)
         kept = None
@@ -239,11 +244,38 @@ class MDEngine(Engine):
                            counters=counters, extra={"gas_history": gas, "contact_model": setup.contact.as_dict()})
 
 
-def _kept_record(path, settings):
-    """A finished replica's record (done.json), checked against its set-up and seed."""
-    record = json.loads(path.read_text())
-    check_fingerprint(record.get("fingerprint"), settings, path, "md replica")
-    return record
+def _read_outputs(folder, dt):
+    """(the tracers' trajectory, the gas history) a replica's folder holds."""
+    return (read_dump(folder / names.PRODUCTION_DUMP, dt, atom_type=names.TRACER_TYPE),
+            read_thermo(folder / names.PRODUCTION_HISTORY))
+
+
+def _kept_replicas(entry, setup, seeds):
+    """([(record, trajectory, history)] of each replica, None) of the run the plan reuses, read whole
+    from the store and checked (each record's fingerprint, the dumps and histories readable without
+    a warning, the same frames in every replica), or (None, why) at the first damage found."""
+    folder = Path(entry["path"])
+    settings = [replica_fingerprint(setup, s) for s in seeds]
+    kept = []
+    for r, expected in enumerate(settings):
+        replica = folder / f"replica_{r:03d}"
+        try:
+            record = read_json(replica / names.DONE)
+            if record.get("fingerprint") != expected:
+                raise DamagedFile(replica / names.DONE, f"it holds the fingerprint {record.get('fingerprint')} of "
+                                                        f"another replica or setting, not {expected}")
+            with warnings.catch_warnings(record=True) as said:
+                warnings.simplefilter("always")
+                traj, thermo = _read_outputs(replica, setup.contact.dt)
+            if said:                              # e.g. a dump cut inside a frame
+                raise DamagedFile(replica, str(said[0].message).replace(f"{replica}/", ""))
+        except (DumpError, DamagedFile) as err:       # named within the entry
+            return None, str(err).replace(f"{folder}/", "")
+        if kept and not np.array_equal(traj.steps, kept[0][1].steps):
+            return None, (f"{replica.name}'s dump holds {traj.steps.size} frames to step {traj.steps[-1]}, "
+                          f"replica_000's {kept[0][1].steps.size} to step {kept[0][1].steps[-1]}")
+        kept.append((record, traj, thermo))
+    return kept, None
 
 
 def centre_of_mass_speed(thermo):

@@ -12,7 +12,7 @@ from analysis.observables import homogeneity
 from ...errors import MDError, SceneError
 from ...parallel import is_unit_root, unit_comm
 from ...theory.hydrodynamics import box_length
-from ..checkpoints import check_fingerprint, fingerprint
+from ..checkpoints import DamagedFile, check_fingerprint, fingerprint, read_json, redo_warning
 from ..gas_tracers import GasTracerSetup
 from . import names
 from .fidelity import ContactModel
@@ -141,9 +141,14 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
     done = folder / names.DONE
     settings = replica_fingerprint(setup, seed)
     if resume and done.exists():
-        record = json.loads(done.read_text())
-        check_fingerprint(record.get("fingerprint"), settings, done, "md replica")
-        return record
+        try:
+            record = read_json(done)
+        except DamagedFile as err:               # cut or overwritten by hand: this replica runs again
+            if is_unit_root():
+                redo_warning(err, "this replica")
+        else:
+            check_fingerprint(record.get("fingerprint"), settings, done, "md replica")
+            return record
     if done.exists() and is_unit_root():          # a new run over an old folder: this replica runs again
         done.unlink()
     common = setup.common_vars()
