@@ -3,14 +3,15 @@ by the error model, once, when the scene is loaded (api.load_scene).
 
 One job: rewrite a scene's counts for its target error and record on it what was set
 (`Scene.targeted`), so that the plan and the projection read the scene and never ask again.
-It may import the error model (`error_model`), `scene` and `errors`; nothing of the
-projection, the plan, the calibration or `api`.
+It may import the error model (`error_model`), `scene`, `errors` and the engines' replica limit
+(`engines.replica_limits`); nothing of the projection, the plan, the calibration or `api`.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import replace
 
+from .engines.replica_limits import replica_limit
 from .error_model import trajectories_for_target
 from .errors import SceneError
 from .scene import MAX_TRAJECTORIES, TARGET_QUANTITIES, Scene
@@ -42,6 +43,18 @@ def apply_target(scene: Scene) -> Scene:
     if needed > MAX_TRAJECTORIES:
         raise SceneError(f"run.target_error = {target:g} needs {needed:.3g} trajectories, beyond the "
                          f"{MAX_TRAJECTORIES:.0e} a run can take; ask for a larger run.target_error")
+    limit = replica_limit(scene.engine, len(scene.points())) if key == "replicas" else None
+    if limit is not None and count > limit:           # the error falls as 1/sqrt(replicas)
+        reachable = _round_up(target * math.sqrt(count / limit))
+        raise SceneError(f"run.target_error = {target:g} needs {table}.replicas = {count:.3g} (of {per_unit} "
+                         f"tracer(s) each), beyond the {limit} a run can hold; ask for run.target_error >= "
+                         f"{reachable:g}, or more {table}.tracers per gas")
     resolved = scene.with_overrides([f"{table}.{key}={count}"], scene.source + f" with {table}.{key} = {count} "
                                                                                 f"from run.target_error = {target:g}")
     return replace(resolved, targeted=(table, key, count))
+
+
+def _round_up(x):
+    """x rounded up to two significant digits."""
+    step = 10.0 ** (math.floor(math.log10(x)) - 1)
+    return math.ceil(x / step * (1 - 1e-12)) * step

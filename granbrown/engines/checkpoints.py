@@ -20,6 +20,15 @@ def fingerprint(settings) -> str:
     return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+def replica_fingerprints(setup, seeds) -> list[str]:
+    """[fingerprint({"setup": setup, "seed": s}) for s in seeds], the set-up serialised once: the
+    JSON of that dict, keys sorted, is '{"seed": S, "setup": SETUP}' with S an integer (10^5
+    replicas are hashed in about a second, not 10^5 serialisations of the set-up: 30 s)."""
+    body = json.dumps(setup, sort_keys=True, default=str)
+    return [hashlib.sha256(f'{{"seed": {int(s)}, "setup": {body}}}'.encode()).hexdigest()[:16]
+            for s in seeds]
+
+
 class DamagedFile(GranbrownError):
     """A checkpoint or kept file that cannot be read whole, or holds less than its reader needs:
     `path` and `why` (a phrase)."""

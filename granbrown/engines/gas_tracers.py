@@ -3,6 +3,7 @@ the plan entry for correlated collisions, the tracer observables on the t* clock
 measured cooling rate, and the HCS verdict."""
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -13,6 +14,7 @@ from .. import theory
 from ..errors import SceneError
 from ..theory.hydrodynamics import backflow_estimate, number_density
 from ..validation import is_integer, is_positive
+from .replica_limits import replica_count
 
 @dataclass(frozen=True)
 class GasTracerSetup:
@@ -30,7 +32,7 @@ class GasTracerSetup:
 GAS_OPTIONS = {
     "gas_particles": (3025, is_integer(16)),
     "tracers": (1, is_integer(1)),
-    "replicas": (2, is_integer(1)),
+    "replicas": (2, replica_count),
     "hcs_collisions": (20.0, is_positive),
     "workers": (0, is_integer(0)),    # replicas run at once; 0 = one per core
     "histogram_bins": (12, is_integer(2)),
@@ -122,11 +124,17 @@ def replica_seed(scene_seed, point, replica):
     if u >= SEED_UNITS:
         raise SceneError(f"replica {replica} of point {point} is beyond the seeds a run has (point + replica up to "
                          f"about {int(math.sqrt(2 * SEED_UNITS))}); ask for fewer replicas or points")
-    keys = [int(k) for k in np.random.SeedSequence(int(scene_seed)).generate_state(4, np.uint32)]
+    keys = _feistel_keys(int(scene_seed))
     x = _feistel(u, keys)
     while x >= SEED_UNITS:          # cycle-walking keeps the permutation one-to-one on [0, SEED_UNITS)
         x = _feistel(x, keys)
     return 2 * x + 1
+
+
+@lru_cache(maxsize=16)
+def _feistel_keys(scene_seed):
+    """The permutation's round keys for a scene seed (made once: a run seeds each replica with them)."""
+    return tuple(int(k) for k in np.random.SeedSequence(scene_seed).generate_state(4, np.uint32))
 
 
 #: today's edmd seeds s·100003 + 1000p + r + 1, one-to-one for replica r < 1000 of point p < 100

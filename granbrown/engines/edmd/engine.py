@@ -20,7 +20,7 @@ from ...theory.hydrodynamics import box_length, number_density, shear_instabilit
 from ...validation import is_boolean, is_in, is_integer, is_positive
 from .. import run_store
 from ..base import Engine, PointResult, Work, replicas_at_once
-from ..checkpoints import DamagedFile, check_fingerprint, fingerprint, read_npz, redo_warning, save_npz
+from ..checkpoints import DamagedFile, check_fingerprint, read_npz, redo_warning, replica_fingerprints, save_npz
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, combined_rate, hcs_verdict, ignored_run_keys,
                            momentum_share, plan_correlated_collisions, plan_finite_gas_momentum, stream_seed,
                            tracer_gas_density, tracer_observables, validate_tracers)
@@ -183,7 +183,7 @@ class EDMDEngine(Engine):
         checkpoint is checked against, and what the run store keys the point by."""
         setup = cls.setup_for(scene, p)
         seeds = [stream_seed(scene.run["seed"], index, r) for r in range(scene.options["replicas"])]
-        return setup, seeds, [fingerprint({"setup": setup.as_dict(), "seed": s}) for s in seeds]
+        return setup, seeds, replica_fingerprints(setup.as_dict(), seeds)
 
     @classmethod
     def run_key(cls, scene, index, p, pp):

@@ -21,10 +21,11 @@ from ..checkpoints import DamagedFile, read_json
 from ..gas_tracers import (GAS_OPTIONS, backflow_scalars, choose_epsilon, hcs_verdict, ignored_run_keys,
                            momentum_share, plan_correlated_collisions, plan_finite_gas_momentum, replica_seed,
                            tracer_gas_density, tracer_observables, validate_tracers)
+from ..replica_limits import replica_limit
 from ..workers import run_replicas
 from . import fidelity, names
 from .estimators import measured_cooling_rate
-from .stages import MDSetup, replica_fingerprint, run_replica
+from .stages import MDSetup, replica_fingerprints, run_replica
 
 #: what the run store keeps of a finished replica: its record and what the observables are read from
 KEPT_FILES = (names.DONE, names.PRODUCTION_DUMP, names.PRODUCTION_HISTORY)
@@ -74,6 +75,11 @@ class MDEngine(Engine):
             raise SceneError(f"md.thermo_every = {o['thermo_every']} must be a multiple of md.rescale_every = "
                              f"{o['rescale_every']} (the rescaling energy is recorded on those steps)")
         validate_tracers("md", o)
+        points = scene.points()
+        if o["replicas"] > replica_limit("md", len(points)):
+            raise ParameterError("md.replicas", f"at most {replica_limit('md', len(points))} at {len(points)} point(s) "
+                                 "(LAMMPS seeds each replica of each point from [1, 9e8], one-to-one while point + "
+                                 "replica stays below about 30 000)", o["replicas"])
         dt = fidelity.time_step(o["max_overlap"], o["approach_speed"], o["steps_per_contact"])
         for p in scene.points():
             try:
@@ -153,11 +159,11 @@ class MDEngine(Engine):
 
     @classmethod
     def run_key(cls, scene, index, p, pp):
-        """The replicas' fingerprints (stages.replica_fingerprint); a kept point holds each replica's
+        """The replicas' fingerprints (stages.replica_fingerprints); a kept point holds each replica's
         record, production dump and history, from which every observable is read."""
         setup = cls.setup_for(scene, p)
         seeds = [replica_seed(scene.run["seed"], index, r) for r in range(scene.options["replicas"])]
-        return (run_store.point_key(cls.name, [replica_fingerprint(setup, s) for s in seeds]),
+        return (run_store.point_key(cls.name, replica_fingerprints(setup, seeds)),
                 [f"replica_{r:03d}/{name}" for r in range(len(seeds)) for name in KEPT_FILES])
 
     def run_point(self, index, p, pp):
@@ -255,7 +261,7 @@ def _kept_replicas(entry, setup, seeds):
     from the store and checked (each record's fingerprint, the dumps and histories readable without
     a warning, the same frames in every replica), or (None, why) at the first damage found."""
     folder = Path(entry["path"])
-    settings = [replica_fingerprint(setup, s) for s in seeds]
+    settings = replica_fingerprints(setup, seeds)
     kept = []
     for r, expected in enumerate(settings):
         replica = folder / f"replica_{r:03d}"

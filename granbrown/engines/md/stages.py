@@ -12,6 +12,7 @@ from analysis.observables import homogeneity
 from ...errors import MDError, SceneError
 from ...parallel import is_unit_root, unit_comm
 from ...theory.hydrodynamics import box_length
+from .. import checkpoints
 from ..checkpoints import DamagedFile, check_fingerprint, fingerprint, read_json, redo_warning
 from ..gas_tracers import GasTracerSetup
 from . import names
@@ -127,6 +128,11 @@ def _read_gas_check(folder: Path) -> dict:
 def replica_fingerprint(setup: MDSetup, seed: int) -> str:
     """What a finished or interrupted replica folder must match to be resumed: its set-up and seed."""
     return fingerprint({"setup": asdict(setup), "seed": int(seed)})
+
+
+def replica_fingerprints(setup: MDSetup, seeds) -> list[str]:
+    """[replica_fingerprint(setup, s) for s in seeds], the set-up serialised once."""
+    return checkpoints.replica_fingerprints(asdict(setup), seeds)
 
 
 def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
