@@ -76,9 +76,10 @@ def _reason(err):
     return f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
 
 
-def redo_warning(err: DamagedFile, unit):
-    """The one line a --resume says of a damaged checkpoint before its `unit` is run again."""
-    warnings.warn(f"--resume: {err.path} is damaged ({err.why}); {unit} is run again")
+def redo_warning(err: DamagedFile, redone):
+    """The one line a --resume says of a damaged checkpoint before its unit is run again (`redone`:
+    what is, e.g. "this replica is run again")."""
+    warnings.warn(f"--resume: {err.path} is damaged ({err.why}); {redone}")
 
 
 def check_fingerprint(stored, expected, path, what="checkpoint"):

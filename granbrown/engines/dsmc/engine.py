@@ -208,7 +208,7 @@ def _run_chunk(su, seed, bounds, first, last, keep_speeds, path, settings, resum
             _check_chunk(path, data, su.out_tau.shape[0], bounds, first, last, keep_speeds)
             return data
         except DamagedFile as err:
-            redo_warning(err, f"its batches {first} to {last - 1}")
+            redo_warning(err, f"its batches {first} to {last - 1} are run again")
     start = time.perf_counter()
     sums, counters, speeds = batches.run_chunk(su, seed, bounds, first, last, keep_speeds)
     chunk = {**sums, "counters": counters, "speeds": speeds, "first": np.array(first), "last": np.array(last),

@@ -360,7 +360,7 @@ def _run_and_save(setup, seed, path, settings, resume):
             _load(path, setup, settings)
             return path
         except DamagedFile as err:
-            redo_warning(err, "this replica")
+            redo_warning(err, "this replica is run again")
     rec = run_replica(setup, seed)
     scalars = {k: v for k, v in rec.items() if k not in _ARRAYS + _OPTIONAL}
     return save_npz(path, fingerprint=settings, record=json.dumps(scalars),

@@ -151,7 +151,7 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
             record = read_json(done)
         except DamagedFile as err:               # cut or overwritten by hand: this replica runs again
             if is_unit_root():
-                redo_warning(err, "this replica")
+                redo_warning(err, "this replica is run again")
         else:
             check_fingerprint(record.get("fingerprint"), settings, done, "md replica")
             return record
