@@ -12,7 +12,8 @@ from analysis.observables import homogeneity
 from ...errors import MDError, SceneError
 from ...parallel import is_unit_root, unit_comm
 from ...theory.hydrodynamics import box_length
-from ..checkpoints import check_fingerprint, fingerprint
+from .. import checkpoints
+from ..checkpoints import DamagedFile, check_fingerprint, fingerprint, read_json, redo_warning
 from ..gas_tracers import GasTracerSetup
 from . import names
 from .fidelity import ContactModel
@@ -129,6 +130,11 @@ def replica_fingerprint(setup: MDSetup, seed: int) -> str:
     return fingerprint({"setup": asdict(setup), "seed": int(seed)})
 
 
+def replica_fingerprints(setup: MDSetup, seeds) -> list[str]:
+    """[replica_fingerprint(setup, s) for s in seeds], the set-up serialised once."""
+    return checkpoints.replica_fingerprints(asdict(setup), seeds)
+
+
 def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
     """Stage 1 (gas → HCS) and stages 2–3 (tracers, production) of one replica.
 
@@ -141,9 +147,14 @@ def run_replica(setup: MDSetup, folder: Path, seed: int, resume: bool = False):
     done = folder / names.DONE
     settings = replica_fingerprint(setup, seed)
     if resume and done.exists():
-        record = json.loads(done.read_text())
-        check_fingerprint(record.get("fingerprint"), settings, done, "md replica")
-        return record
+        try:
+            record = read_json(done)
+        except DamagedFile as err:               # cut or overwritten by hand: this replica runs again
+            if is_unit_root():
+                redo_warning(err, "this replica is run again")
+        else:
+            check_fingerprint(record.get("fingerprint"), settings, done, "md replica")
+            return record
     if done.exists() and is_unit_root():          # a new run over an old folder: this replica runs again
         done.unlink()
     common = setup.common_vars()
