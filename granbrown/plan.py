@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .engines import engine_class, run_store
+from .engines import engine_class, plateaus, run_store
+from .errors import GranbrownError
 from .theory import enskog_chi, epsilon, sonine_a2
 
 #: work an observable needs (engines skip what no observable asks for)
@@ -129,6 +130,8 @@ def resolve(scene, store=None) -> Plan:
     for p in scene.points():
         pp = physics_plan(p, scene)
         cls.amend_plan(scene, p, pp)
+        if cls.statistical and "tracer_temperature" in pp:
+            plan_plateau(pp, p, scene)
         if cls.statistical and _independent_trajectories(scene) == 1:
             pp.off("standard_errors", "one independent trajectory: values without standard errors (the "
                                       "*_stderr series are null); run at least 2")
@@ -139,6 +142,22 @@ def resolve(scene, store=None) -> Plan:
     if store is not None:
         run_store.look_up(plan, scene)
     return plan
+
+
+def plan_plateau(pp, p, scene):
+    """The plateau window and the relaxation the theory leaves in it (engines/plateaus.py)."""
+    clock = plateaus.clock_of(epsilon(p))
+    x = scene.output_grid(p)[clock]
+    r0 = scene.run["initial_temperature_ratio"]
+    name = "t*" if clock == "t_star" else "s"
+    try:
+        bias, _, start = plateaus.relaxation_bias(p, x, clock, r0, scene.options.get("gas", "sonine"))
+    except GranbrownError as err:
+        pp.on("plateau", f"T/T_g averaged over {name} in the run's last half; the relaxation there not checked ({err})")
+        return
+    pp.on("plateau", f"T/T_g averaged over {name} >= {start:.3g} (the run's last half), where the relaxation from "
+                     f"T(0)/T_g = {r0:g} leaves a bias of {bias:+.2g} (finite-Delta theory): a plateau only if that "
+                     "is below its standard error")
 
 
 def target_reason(scene):

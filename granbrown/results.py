@@ -152,6 +152,8 @@ class Point:
     def scalar(self, key):
         """(value, standard error or None) of a measured scalar."""
         if key not in self.scalars:
+            if key.endswith("_plateau") and self.scalars.get("plateau_reason"):      # engines/plateaus.py
+                raise GranbrownError(f"no scalar {key!r} at this point: {self.scalars['plateau_reason']}")
             raise GranbrownError(f"no scalar {key!r} at this point (have {', '.join(sorted(self.scalars))})")
         return self.scalars[key], self.scalars.get(key + "_stderr")
 

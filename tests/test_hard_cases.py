@@ -28,8 +28,9 @@ FINITE = {
     "dsmc epsilon >= 1": ("dsmc", {**D3, "alpha": 1.0, "alpha_g": 0.3, "mass_ratio": 0.5},
                           dict(trajectories=4000, s_max=3.0), None),
     "dsmc alpha = 0": ("dsmc", {**D3, "alpha": 0.0}, dict(trajectories=4000, t_star_max=5.0), None),
-    "dsmc Delta = 1": ("dsmc", {**D3, "mass_ratio": 1.0}, dict(trajectories=4000, t_star_max=5.0), None),
-    "dsmc a light tracer, Delta = 3": ("dsmc", {**D3, "mass_ratio": 3.0}, dict(trajectories=4000, t_star_max=5.0),
+    # finite Δ relaxes more slowly than e^-2t* (0.7 per t* at Δ = 1, 0.3 at Δ = 3): runs long enough for a plateau
+    "dsmc Delta = 1": ("dsmc", {**D3, "mass_ratio": 1.0}, dict(trajectories=4000, t_star_max=12.0), None),
+    "dsmc a light tracer, Delta = 3": ("dsmc", {**D3, "mass_ratio": 3.0}, dict(trajectories=4000, t_star_max=30.0),
                                        None),
     "dsmc t* = 1e4": ("dsmc", {**D3, "mass_ratio": 0.5}, dict(trajectories=400, t_star_max=1e4), None),
     "dsmc one trajectory": ("dsmc", D3, dict(trajectories=1, t_star_max=5.0), None),
@@ -73,8 +74,18 @@ def _scene(engine, system, run, options):
     return scene_dict(engine, system, run, observe=("temperature_ratio", "msd"), options=options)
 
 
-@pytest.mark.parametrize("engine,system,run,options", list(FINITE.values()), ids=list(FINITE))
-def test_edge_cases_give_finite_results(tmp_path, engine, system, run, options):
+#: cases whose window lies before the tracer's relaxation (T/T_g heads for 2e7 at Δ = 1e-4)
+UNRELAXED = {"dsmc Delta = 1e-4"}
+
+
+def _named(cases):
+    """Each case's parameters with its name in front (a pytest.param keeps its marks)."""
+    return [pytest.param(name, *case.values, marks=case.marks) if hasattr(case, "marks") else (name, *case)
+            for name, case in cases.items()]
+
+
+@pytest.mark.parametrize("case,engine,system,run,options", _named(FINITE), ids=list(FINITE))
+def test_edge_cases_give_finite_results(tmp_path, case, engine, system, run, options):
     point = run_points(_scene(engine, system, run, options), tmp_path)[0]
     single = ((options or {}).get("replicas", 1) * (options or {}).get("tracers", 1) if engine != "dsmc"
               else run["trajectories"]) == 1
@@ -87,6 +98,10 @@ def test_edge_cases_give_finite_results(tmp_path, engine, system, run, options):
     for key, value in point.scalars.items():
         if isinstance(value, float) and not (single and key.endswith("_stderr")):
             assert math.isfinite(value), key
+    if case in UNRELAXED:           # no plateau, and one line that says why (engines/plateaus.py)
+        assert "temperature_ratio_plateau" not in point.scalars and point.scalars["plateau_ok"] is False
+        assert "\n" not in point.scalars["plateau_reason"] and "run.s_max" in point.scalars["plateau_reason"]
+        return
     ratio, err = point.scalar("temperature_ratio_plateau")
     assert ratio > 0
     if not single:

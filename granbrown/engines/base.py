@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..parallel import is_root, world_size
+from .plateaus import screen
 
 
 @dataclass(frozen=True)
@@ -80,7 +81,10 @@ class Engine:
     def run(self):
         if not self.statistical and not is_root():      # under MPI, closed forms are rank 0's alone
             return []
-        return [self.run_point(i, p, self.plan.points[i]) for i, p in enumerate(self.scene.points())]
+        results = [self.run_point(i, p, self.plan.points[i]) for i, p in enumerate(self.scene.points())]
+        if self.statistical:          # a plateau only where the tracer relaxed (engines/plateaus.py)
+            results = [screen(r, self.scene, p) for r, p in zip(results, self.scene.points())]
+        return results
 
     def run_point(self, index, p, point_plan) -> PointResult:
         raise NotImplementedError

@@ -126,9 +126,9 @@ SWEEP_PANELS = {
 
 def sweep_figure(results, key, out_dir, name=None, title=None):
     """A scalar against the one swept parameter, with theory curves (paper Figs. 2 and 5)."""
-    points = results["points"]
-    varying = _varying(points)
-    if len(varying) != 1 or len(points) < 3 or points[0]["scalars"].get(key) is None:
+    varying = _varying(results["points"])
+    points = [pt for pt in results["points"] if pt["scalars"].get(key) is not None]   # e.g. no plateau there
+    if len(varying) != 1 or len(points) < 3:
         return None
     swept = varying[0]
     ylabel, curves = SWEEP_PANELS[key]

@@ -53,8 +53,8 @@ def comparison_rows(results):
 
 def result_notes(results):
     """One sentence for each result that is outside the domain where it can be compared with the
-    theory: a gas that left the HCS, correlated collisions above their limit, a theory
-    evaluated beyond its range. The run prints them with its results; report.md lists them."""
+    theory: a gas that left the HCS, correlated collisions above their limit, a plateau left out
+    because the tracer had not relaxed, a theory evaluated beyond its range. The run prints them with its results; report.md lists them."""
     notes = []
     for pt, label in zip(results["points"], point_labels(results["points"])):
         scalars, theory_ = pt.get("scalars") or {}, pt.get("theory") or {}
@@ -67,6 +67,8 @@ def result_notes(results):
             notes.append(f"{label}: correlated collisions (not in the theory) shift T_inf/T_g by about "
                          + (f"{100 * shift:+.2g} %" if isinstance(shift, (int, float)) else "more than 1 %")
                          + " (dilute_ok = false); lower system.solid_fraction to compare with theory")
+        if scalars.get("plateau_ok") is False:          # engines/plateaus.py: left out, and why
+            notes.append(f"{label}: {scalars.get('plateau_reason') or 'no plateau: the tracer had not relaxed'}")
         for note in theory_.get("notes") or ():
             notes.append(f"{label}: theory: {note}")
     return notes
