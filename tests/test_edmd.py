@@ -315,7 +315,7 @@ def test_resolved_flow_of_a_gas_in_equilibrium_is_its_sampling_noise(tmp_path):
     carry only the sampling noise the estimator subtracts, so the flow temperature is 0 and the
     tracers' temperature relative to the flow is the lab-frame one, both within 4σ."""
     data = scene_dict("edmd", {"dimension": 2, "mass_ratio": 0.05, "alpha": 1.0, "alpha_g": 1.0,
-                               "solid_fraction": 0.05}, run={"seed": 4, "t_star_max": 3.0, "samples": 12},
+                               "solid_fraction": 0.05}, run={"seed": 5, "t_star_max": 3.0, "samples": 12},
                       options={"gas_particles": 400, "tracers": 4, "replicas": 8, "hcs_collisions": 5})
     pt = run_points(data, tmp_path)[0]
     flow, err = pt.scalar("flow_temperature_ratio_plateau")

@@ -83,8 +83,8 @@ def test_a_relaxed_tracer_keeps_its_plateau(tmp_path):
     (D3, dict(trajectories=400, t_star_max=1.0, initial_temperature_ratio=20.0), "from T(0)/T_g = 20"),
     # Δ = 3 relaxes at about 0.3 per t*: a window from t* = 2.5 is far from its level
     ({**D3, "mass_ratio": 3.0}, dict(trajectories=400, t_star_max=5.0), "its standard error"),
-    # one trajectory: no standard error, the window must hold less than e^-3 of the initial offset
-    (D3, dict(trajectories=1, t_star_max=0.5), "no standard error"),
+    # one trajectory: no standard error measured; judged against the one a trajectory's plateau has
+    (D3, dict(trajectories=1, t_star_max=0.05, initial_temperature_ratio=20.0), "no standard error measured"),
 ], ids=["hot start", "light tracer Delta = 3", "one trajectory"])
 def test_dsmc_windows_before_the_relaxation_give_no_plateau(tmp_path, system, run, words):
     point = run_points(scene_dict("dsmc", system, {"seed": 3, "samples": 6, **run}), tmp_path)[0]
@@ -151,10 +151,10 @@ def test_edmd_hot_start_in_a_small_gas_gives_the_ratio_asked(dimension, tracers,
     K·ratio/(Δ(N − K)²) = 5 % here, 58 % in the worst replica) and T(0)/T_g(0) came out about 10 % low."""
     seeds = 3000
     ratios, heating, momentum = _hot_start(dimension, tracers, ratio, seeds)
-    assert np.abs(heating).max() < 1e-12                  # T_g(0): the gas's own temperature, replica by replica
-    assert momentum.max() < 1e-9                          # total momentum zero
     mean, err = ratios.mean(), ratios.std(ddof=1) / math.sqrt(seeds)
     assert abs(mean - ratio) < Z * err, (mean, err, ratio)
+    assert np.abs(heating).max() < 1e-12                  # T_g(0): the gas's own temperature, replica by replica
+    assert momentum.max() < 1e-9                          # total momentum zero
 
 
 def test_edmd_hot_start_the_gas_cannot_take_up_is_refused_at_plan_time(tmp_path):

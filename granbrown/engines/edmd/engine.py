@@ -8,6 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from scipy.special import gammaincc, gammainccinv
 
 from analysis import observables as obs
 from analysis.dumps import Trajectory, per_atom_samples
@@ -64,6 +65,36 @@ MAX_SOLID_FRACTION = {2: 0.5, 3: 0.3}
 LOCAL_FLOW_NOISE_MAX = 0.5
 
 
+#: most chance a run has that one replica's tracers draw a momentum its gas cannot take up at
+#: T_g(0) (replica.make_tracers stops there); a point above it is refused at plan time
+MAX_UNTAKEN_MOMENTUM = 1e-3
+
+
+def recoil_share(p, options, ratio):
+    """Mean |p|²/2M_gas over the gas's kinetic energy d(N − K)T_g/2 when the K tracers (mass 1/Δ)
+    get their total momentum p at T(0) = ratio·T_g(0): |p|² = K·ratio·T_g/Δ·χ²_d, so K·ratio/(Δ(N − K)²),
+    the part of its heat the gas turns into recoil flow."""
+    n, k = options["gas_particles"], options["tracers"]
+    return k * ratio / (p.mass_ratio * (n - k) ** 2)
+
+
+def check_recoil(p, options, ratio):
+    """Refuse a point where some replica would likely draw tracer momenta its gas cannot take up:
+    |p|²/2M_gas = recoil_share·χ²_d/d reaches the gas's kinetic energy where χ²_d >= d/recoil_share."""
+    d, n, k, replicas = p.dimension, options["gas_particles"], options["tracers"], options["replicas"]
+    share = recoil_share(p, options, ratio)
+    chance = float(gammaincc(d / 2, d / share / 2))
+    if chance * replicas <= MAX_UNTAKEN_MOMENTUM:
+        return
+    need = 2 * float(gammainccinv(d / 2, MAX_UNTAKEN_MOMENTUM / replicas)) / d     # the χ²_d/d a run can reach
+    ratio_max = ratio / (share * need)
+    n_min = k + math.ceil(math.sqrt(k * ratio * need / p.mass_ratio))
+    raise SceneError(f"edmd: {k} tracer(s) at run.initial_temperature_ratio = {ratio:g} (mass ratio {p.mass_ratio:g}) "
+                     f"draw a momentum that {n - k} gas disks cannot take up at T_g(0) in {100 * chance:.2g} % of "
+                     f"replicas ({replicas} replicas; at most {MAX_UNTAKEN_MOMENTUM:g} a run): lower "
+                     f"run.initial_temperature_ratio to <= {ratio_max:.3g} or raise edmd.gas_particles to >= {n_min}")
+
+
 def local_flow_noise(p, options):
     """8M/N_g: the sampling noise M⟨|u|²⟩/(d T_g) of the 4-mode gas flow (with conjugates) at a tracer."""
     return 8 / p.mass_ratio / (options["gas_particles"] - options["tracers"])
@@ -92,6 +123,8 @@ class EDMDEngine(Engine):
         if scene.run["t_star_max"] is None:
             raise SceneError("the edmd engine needs run.t_star_max (epsilon < 1): its outputs are placed in t*")
         validate_tracers("edmd", o)
+        for p in scene.points():
+            check_recoil(p, o, scene.run["initial_temperature_ratio"])
 
     @classmethod
     def amend_plan(cls, scene, p, pp):
@@ -112,6 +145,11 @@ class EDMDEngine(Engine):
             pp.on("velocity_histogram", "observable 'velocity_distribution' needs it: tracer speeds at the last "
                                         f"output, {o['histogram_bins']} bins to c = {o['histogram_max']:g}")
         plan_finite_gas_momentum(pp, p, o)
+        ratio = scene.run["initial_temperature_ratio"]
+        pp.on("momentum_to_gas", "the gas takes up the tracers' momentum p when they get their velocities (total "
+                                 "zero), cooled first by |p|^2/2M_gas so that T_g(0) is the temperature their "
+                                 f"T(0) = {ratio:g} T_g(0) was drawn at: on average "
+                                 f"{100 * recoil_share(p, o, ratio):.2g} % of its kinetic energy becomes that recoil")
         cells = cells_for(o, p.solid_fraction)
         pp.on("cell_grid", f"about {cells:g} gas particles per cell"
                            + (f" (auto: the fastest measured size at phi = {p.solid_fraction:g}, interpolated in "

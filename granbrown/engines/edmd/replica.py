@@ -174,8 +174,8 @@ def advance_to(S, g, c, prm, ip, clock_end, setup, stage, ids=None, out_clock=No
 
 def make_tracers(S, g, prm, ip, setup, seed):
     """K random gas disks become tracers (mass, diameter, restitution with the gas) with
-    Maxwellian velocities at T(0) = initial_ratio·T_g, the gas takes up their momentum (the
-    total stays 0), and every event is rescheduled."""
+    Maxwellian velocities at T(0) = initial_ratio·T_g(0), the gas takes up their momentum (the
+    total stays 0) at its temperature T_g(0), and every event is rescheduled."""
     P, Q, I = S[0], S[1], S[2]
     d, n = setup.dimension, setup.gas_particles
     t = g[K.G_TIME]
@@ -193,14 +193,25 @@ def make_tracers(S, g, prm, ip, setup, seed):
         raise SimulationError(f"only {len(chosen)} gas disks have room to grow into tracers of diameter "
                               f"{setup.tracer_diameter:g}; lower system.size_ratio or the density")
     ids = np.array(sorted(chosen), dtype=np.int64)
-    tg = 2 * _gas_energy(S, d) / (d * n)
     Q[ids, MASS], P[ids, DIAM], I[ids, TRACER] = setup.tracer_mass, setup.tracer_diameter, 1
+    gas = I[:, TRACER] == 0
+    gas_mass = Q[gas, MASS].sum()
+    P[gas, V:V + d] -= (Q[gas, MASS, None] * P[gas, V:V + d]).sum(axis=0) / gas_mass   # the gas at rest as a whole
+    energy = _gas_energy(S, d)
+    tg = 2 * energy / (d * (n - setup.tracers))
     K.maxwellian(P, Q, ids, setup.initial_ratio * tg, seed, STREAM_TRACER_VELOCITIES, d)
     # Zero total momentum: dissipation removes thermal energy but keeps a centre-of-mass velocity,
-    # which would grow against the thermal speed as the gas cools and count as tracer heat.
-    gas = I[:, TRACER] == 0
-    total = (Q[:, MASS, None] * P[:, V:V + d]).sum(axis=0)
-    P[gas, V:V + d] -= total / Q[gas, MASS].sum()
+    # which would grow against the thermal speed as the gas cools and count as tracer heat. The gas
+    # takes up the tracers' momentum p, moving at -p/M_gas; it is first cooled by |p|^2/2M_gas, so that
+    # T_g(0) stays the tg the tracers' T(0) was drawn at (as md does, lammps_inputs/production.in).
+    p = (Q[ids, MASS, None] * P[ids, V:V + d]).sum(axis=0)
+    flow = float(p @ p) / (2 * gas_mass)
+    if flow >= energy:
+        raise SimulationError(f"replica seed {seed}: the gas cannot take up its tracers' momentum at T_g(0): "
+                              f"|p|^2/2M_gas = {flow / energy:.3g} of its kinetic energy (at most 1); lower "
+                              "run.initial_temperature_ratio or raise edmd.gas_particles")
+    P[gas, V:V + d] *= math.sqrt(1 - flow / energy)
+    P[gas, V:V + d] -= p / gas_mass
     I[ids, CNT] += 1
     g[K.G_ENERGY] = _gas_energy(S, d)
     prm[K.P_DOF] = d * (n - setup.tracers)
