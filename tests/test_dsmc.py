@@ -150,7 +150,8 @@ def test_uniform_start_relaxes_to_gaussian(tmp_path):
 @pytest.mark.parametrize("system,run", [
     (dict(PAPER, alpha=0.5, alpha_g=1.0), dict(trajectories=4000, t_star_max=10.0)),          # ε = 0
     (dict(PAPER, alpha=0.0), dict(trajectories=4000, t_star_max=10.0)),                        # α = 0
-    (dict(PAPER, alpha=0.5, mass_ratio=1.0), dict(trajectories=20000, t_star_max=10.0)),        # Δ = 1
+    # Δ = 1 relaxes at 0.7 per t*: from t* = 5 its window held a bias of 1.1σ, so no plateau (engines/plateaus.py)
+    (dict(PAPER, alpha=0.5, mass_ratio=1.0), dict(trajectories=20000, t_star_max=14.0)),        # Δ = 1
     (dict(PAPER, alpha=0.5, mass_ratio=1e-4, alpha_g=0.9999), dict(trajectories=400, t_star_max=10.0)),
     (dict(PAPER, alpha=0.5, alpha_g=0.999, dimension=2, mass_ratio=0.002), dict(trajectories=4000, t_star_max=10.0)),
 ])
