@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from conftest import Z, run_points, scene_dict
-import granbrown
 from granbrown.api import load_scene
 from granbrown.cli import main
 from granbrown.errors import GranbrownError, SceneError
@@ -22,7 +21,6 @@ from granbrown.results import Results
 D3 = dict(dimension=3, mass_ratio=0.01, alpha=0.5, alpha_g=0.99)
 D2 = dict(dimension=2, mass_ratio=0.2, alpha=0.8, alpha_g=0.95, solid_fraction=0.02)
 SMALL_GAS = dict(gas_particles=100, tracers=1, replicas=4, hcs_collisions=2, workers=1)
-PLATEAUS = ("temperature_ratio_plateau", "temperature_ratio_local_plateau", "flow_temperature_ratio_plateau")
 
 
 def _no_plateau(point):
