@@ -23,7 +23,7 @@ from .engines import engine_class, engine_names
 from .errors import ArgumentError, ParameterError, SceneError
 from .parameters import Parameters
 from .theory import epsilon, log_time_from_t_star, t_star_from_log_time
-from .validation import is_in, is_integer, is_one_of, is_positive, unknown_key_error, validate_table
+from .validation import is_in, is_integer, is_one_of, unknown_key_error, validate_table
 
 OBSERVABLES = ("temperature_ratio", "msd", "fourth_moment", "velocity_distribution", "diffusion")
 SYSTEM_KEYS = {"dimension": None, "mass_ratio": None, "alpha": None, "alpha_g": None,
