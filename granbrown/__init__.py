@@ -4,7 +4,7 @@
     res = granbrown.run_scene("default")            # a built-in name, a TOML path, a dict or a Scene
     res.points[0].scalar("temperature_ratio_plateau")
 """
-__version__ = "0.1.0"
+__version__ = "0.2.0"        # the one place the version is written (pyproject reads it; CHANGELOG.md)
 
 from . import numba_cache  # noqa: E402
 

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from analysis.analyze import TracerEnsemble
-from . import calibrate, calibration, theory, warning_lines
+from . import __version__, calibrate, calibration, theory, warning_lines
 from .api import check_output, load_scene, loaded, prepare, run_prepared
 from .engines import run_store
 from .errors import USER_ERRORS, GranbrownError, ParameterError
@@ -187,6 +187,7 @@ def _store_arguments(parser):
 
 def build_parser():
     parser = _Parser(prog="granbrown", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"granbrown {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sub.add_parser("scenes", help="list the built-in scenes").set_defaults(func=_cmd_scenes)
     show = sub.add_parser("show", help="print a scene resolved, with its plan")
