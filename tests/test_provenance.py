@@ -67,9 +67,10 @@ def test_a_run_records_its_provenance_in_results_json(tmp_path):
     check_record(json.loads((tmp_path / "run" / "results.json").read_text())["provenance"])
 
 
-def test_a_theory_run_from_the_command_line_records_it_too(tmp_path):
-    out = tmp_path / "theory"
-    assert main(["run", "default", "--out", str(out), "--quiet", "--set", "run.samples=5"]) == 0
+def test_a_run_of_the_default_scene_from_the_command_line_records_it_too(tmp_path):
+    out = tmp_path / "default"
+    assert main(["run", "--out", str(out), "--quiet", "--set", "run.trajectories=200", "--set", "run.t_star_max=2",
+                 "--set", "run.samples=5"]) == 0
     data = json.loads((out / "results.json").read_text())
     check_record(data["provenance"])
     assert granbrown.Results.load(out).provenance == data["provenance"]
