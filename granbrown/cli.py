@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from analysis.analyze import TracerEnsemble
-from . import __version__, calibrate, calibration, theory, warning_lines
+from . import __version__, calibrate, calibration, provenance, theory, warning_lines
 from .api import check_output, load_scene, loaded, prepare, run_prepared
 from .engines import run_store
 from .errors import USER_ERRORS, GranbrownError, ParameterError
@@ -145,6 +145,7 @@ def _cmd_analyze(args):
     ens = TracerEnsemble(runs, args.dt, args.tracer_type, args.mass, args.dimension, args.thermo,
                          time_origins_after=args.time_origins, unwrap=args.unwrap, reader=args.reader).run()
     out.mkdir(parents=True, exist_ok=True)
+    ens.results["provenance"] = provenance.record()
     if args.warnings:                              # shown as they came; kept in the results
         ens.results["warnings"] = list(args.warnings)
     (out / "results.json").write_text(json.dumps(json_safe(ens.results), indent=1))

@@ -1,7 +1,8 @@
 """What a run returns and writes, the same for every engine.
 
 On disk: `results.json` (scene, plan, wall time, and per point its parameters, theory,
-series, scalars and counters; `warnings`, the warnings the run raised, when it raised any),
+series, scalars and counters; `provenance`, the code and libraries that made it (provenance.py);
+`warnings`, the warnings the run raised, when it raised any),
 one `series_XX.csv` per point. In Python: `Results`, the same
 content with every series as a numpy array.
 """
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import arguments
+from . import arguments, provenance
 from .errors import GranbrownError
 
 
@@ -42,6 +43,7 @@ def assemble(scene, plan, engine_name, wall_time, point_results):
         "plan": plan.as_dict(),
         "wall_time_s": wall_time,
         "points": [r.as_dict() for r in point_results],
+        "provenance": provenance.record(),
     })
 
 
@@ -196,8 +198,9 @@ class Point:
 
 class Results:
     """A run's results: `points` (one `Point` per sweep point), `plan`, `scene`, `engine`,
-    `wall_time`, `warnings` (the ones the run recorded), `paths` (the files written), and `data`
-    (the results.json dictionary)."""
+    `wall_time`, `warnings` (the ones the run recorded), `provenance` (the code that made it: None
+    for a run made before it was recorded), `paths` (the files written), and `data` (the
+    results.json dictionary)."""
 
     def __init__(self, data: dict, paths=()):
         self.data = data
@@ -212,6 +215,10 @@ class Results:
     @property
     def warnings(self) -> list:
         return list(self.data.get("warnings", ()))
+
+    @property
+    def provenance(self) -> dict | None:
+        return self.data.get("provenance")
 
     @classmethod
     def load(cls, folder) -> "Results":

@@ -154,10 +154,11 @@ def test_no_checkout_is_null_even_inside_another_repository(tmp_path, monkeypatc
     site.mkdir(parents=True)
     assert provenance.git_state(site) is None
     # the current directory does not matter, nor does a GIT_DIR in the environment
+    want = expected_git()
     monkeypatch.chdir(tmp_path / "clone")
     monkeypatch.setenv("GIT_DIR", str(tmp_path / "clone" / ".git"))
     assert provenance.git_state(site) is None
-    assert provenance.git_state(ROOT) == expected_git()
+    assert provenance.git_state(ROOT) == want
 
 
 @needs_git

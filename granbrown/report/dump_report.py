@@ -2,6 +2,7 @@
 report.md (what was read, what is not available, the last frame's values)."""
 from pathlib import Path
 
+from .. import provenance
 from ..results import read_analysis
 from .figures import trajectory_figures
 
@@ -24,6 +25,7 @@ def write_analysis_report(folder):
              + (f", tracer mass {mass:g}" if isinstance(mass, (int, float)) else "")
              + ("" if data.get("mass_given", True) else " (--mass not given: temperatures assume mass 1)") + ".",
              "", "## Dumps", ""] + [f"- `{_dump_name(d)}`" for d in data["dumps"]]
+    lines += ["", "## Provenance", "", *provenance.describe(data.get("provenance"))]
     unavailable = data.get("unavailable") or {}
     if unavailable:
         lines += ["", "## Not available", ""]

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import theory
+from .. import provenance, theory
 from ..engines.gas_tracers import finite_gas_factor
 from ..errors import GranbrownError
 from ..parameters import Parameters
@@ -215,6 +215,7 @@ def write_report(folder, compare=()):
     notes = result_notes(results)
     if notes:
         lines += ["", "## Warnings", ""] + [f"- **{note}**" for note in notes]
+    lines += ["", "## Provenance", "", *provenance.describe(results.get("provenance"))]
     rows = comparison_rows(results)
     if rows:
         lines += ["", "## Simulation against theory", "",

@@ -15,6 +15,7 @@ import numpy as np  # noqa: E402
 
 from analysis.observables import reduced_fourth_moment  # noqa: E402
 from ..api import load_scene  # noqa: E402
+from ..provenance import git_state  # noqa: E402
 
 
 def command(name, *options):
@@ -39,18 +40,14 @@ def write_page(path, lines):
 
 
 def made_from():
-    """'Made from commit abc1234 (…) on YYYY-MM-DD.': the checkout the package runs from, if it is one."""
-    import subprocess
+    """'Made from commit abc1234 (…) on YYYY-MM-DD.': the checkout the package runs from, if it is
+    one (provenance.git_state, as every results.json records it)."""
     from datetime import date
-    root = Path(__file__).resolve().parents[2]
-    try:
-        git = lambda *a: subprocess.run(["git", "-C", str(root), *a], capture_output=True, text=True,  # noqa: E731
-                                        timeout=10, check=True).stdout.strip()
-        commit = git("rev-parse", "--short=10", "HEAD")
-        dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
-    except (OSError, subprocess.SubprocessError):
+    git = git_state()
+    if git is None:
         return f"Made by an installed granbrown (no git checkout) on {date.today().isoformat()}."
-    return f"Made from commit {commit}{' with uncommitted changes' if dirty else ''} on {date.today().isoformat()}."
+    dirty = " with uncommitted changes" if git["dirty"] else ""
+    return f"Made from commit {git['commit'][:10]}{dirty} on {date.today().isoformat()}."
 
 
 def band(ax, x, y, err, color, label):
