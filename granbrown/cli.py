@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from analysis.analyze import TracerEnsemble
-from . import calibrate, calibration, theory, warning_lines
+from . import __version__, calibrate, calibration, provenance, theory, warning_lines
 from .api import check_output, load_scene, loaded, prepare, run_prepared
 from .engines import run_store
 from .errors import USER_ERRORS, GranbrownError, ParameterError
@@ -145,6 +145,7 @@ def _cmd_analyze(args):
     ens = TracerEnsemble(runs, args.dt, args.tracer_type, args.mass, args.dimension, args.thermo,
                          time_origins_after=args.time_origins, unwrap=args.unwrap, reader=args.reader).run()
     out.mkdir(parents=True, exist_ok=True)
+    ens.results["provenance"] = provenance.record()
     if args.warnings:                              # shown as they came; kept in the results
         ens.results["warnings"] = list(args.warnings)
     (out / "results.json").write_text(json.dumps(json_safe(ens.results), indent=1))
@@ -187,6 +188,7 @@ def _store_arguments(parser):
 
 def build_parser():
     parser = _Parser(prog="granbrown", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"granbrown {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sub.add_parser("scenes", help="list the built-in scenes").set_defaults(func=_cmd_scenes)
     show = sub.add_parser("show", help="print a scene resolved, with its plan")
