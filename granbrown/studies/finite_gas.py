@@ -226,9 +226,26 @@ def run(args):
                    f"{100 * max(r['T_stderr'] / r['T'] for r in rows):.1f} %, so a 1 % certificate needs errors below "
                    "0.5 %, which these runs do not reach)." if holds else
                    "No point agrees to 1 % within 2σ at these errors."),
-              "", "![finite gases](finite_gas.png)", "", *cost_section(rows), "Data: [finite_gas.csv](finite_gas.csv)."]
+              "", many_tracers_note(), "", "![finite gases](finite_gas.png)", "", *cost_section(rows),
+              "Data: [finite_gas.csv](finite_gas.csv)."]
     write_page(out / "finite_gas.md", lines)
     print("\n".join(lines))
+
+
+def many_tracers_note():
+    """Where many tracers share a big gas (many_tracers.md: 150 or 75 in 3025 disks), the theory and
+    the equilibrium rule differ by little: both factors, from the theory."""
+    parts = []
+    for alpha, k in ((0.9, 150), (0.8, 75)):
+        p = theory.at_epsilon(Parameters(2, 0.02, alpha, 0.99, solid_fraction=1.0383e-3), 0.2)
+        share = finite_gas.momentum_share(0.02, 3025, k)
+        parts.append(f"K = {k} (s = {share:.4f}): T∞/T_g ×{finite_gas.correction('temperature', p, share, k):.5f} "
+                     f"(the rule ×{finite_gas.equilibrium_share_factor('temperature', share, k):.5f}), MSD(t* = 8.3) "
+                     f"×{finite_gas.correction('msd', p, share, k, [8.3])[0]:.5f} "
+                     f"(the rule ×{finite_gas.equilibrium_share_factor('msd', share, k):.5f})")
+    return ("Many tracers in the paper's gas (3025 disks, [many_tracers.md](many_tracers.md), 10⁵ trajectories), at "
+            "ε = 0.2: " + "; ".join(parts) + ". There the collective mode carries 1/K of each tracer's motion, so the "
+            "cooling's effect on it hardly shows, and the 10⁵-trajectory comparisons stand or fall with either.")
 
 
 def _options(args):
