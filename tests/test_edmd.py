@@ -62,12 +62,17 @@ def test_collision_rate_against_enskog(phi):
     assert abs(rates.mean() - 1.0) < Z * err + 0.005, (rates.mean(), err)
 
 
-def test_a_box_one_or_two_cells_wide_collides_as_often_as_a_fine_grid():
+def test_a_box_one_or_two_cells_wide_collides_as_often_as_a_fine_grid(monkeypatch):
     """40 disks at the paper's density fill a box of 1 or 2 cells of the default size: every
     image of a neighbour is scanned, so the gas collides as often as on a grid of 6 × 6 cells.
     (A box narrower than 3 cells used to be one cell scanned with the minimum image at the time
     of prediction, which misses the pairs that meet across the box: 6 collisions where 1000
-    were due.)"""
+    were due.) Such grids now arise only in a box under 3 contact distances wide (a grid has at
+    least replica.MIN_CELLS_PER_SIDE = 3 cells per side where it fits), so the floor is lowered
+    here to reach them; by default the same sizes get 3 cells per side."""
+    su, _, _ = gas_setup(n=40, phi=1.04e-3, cell_particles=1e9)
+    assert R.cell_grid(su, box_length(40, 1.04e-3, 2))[0] == 3
+    monkeypatch.setattr(R, "MIN_CELLS_PER_SIDE", 1)
     counts = {}
     for cells in (24.0, 10.0, 1.0):
         runs = []
