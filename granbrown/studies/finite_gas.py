@@ -123,8 +123,9 @@ def cost_section(rows, heading="##"):
              f"±{100 * PAPER_PROTOCOL['T_rel']:.1f} % and MSD(t* = 10) to ±{100 * PAPER_PROTOCOL['msd_rel']:.1f} %. "
              "A smaller gas reaches the same relative errors with the replicas below (scaled as 1/√replicas "
              "from each run's measured errors, docs/finite_gas.md), compared with its own finite-gas theory. "
-             "Wall times on 2 cores at the cost model's rate (`granbrown show` projects the same; the paper's "
-             "protocol measured 24.6 min on an earlier machine and 71 min here, docs/paper.md). The theory is "
+             "Wall times on 2 cores at the cost model's rate, as `granbrown show` projects them (measured against "
+             "runs of 200 replicas at N = 60–400 and 8 at N = 3025 on a quiet machine: actual ÷ projected "
+             "0.93–1.41). The theory is "
              f"checked at these sizes to the errors of finite_gas.md ({100 * min(rel):.1f}–{100 * max(rel):.1f} % on "
              "T∞/T_g), not to 1 %.", "",
              "| N | s = M/M_tot | replicas | collisions | projected wall (2 cores) | × the paper's protocol | "
