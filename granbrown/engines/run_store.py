@@ -25,7 +25,7 @@ import warnings
 from datetime import datetime, timezone
 from pathlib import Path
 
-from ..parallel import is_root
+from ..parallel import is_root, world
 from .checkpoints import fingerprint
 
 ENV = "GRANBROWN_STORE"
@@ -123,6 +123,27 @@ def says(store, engine, pp) -> str:
     return (f"reuses run {pp.run_key}, made by scene {entry['scene']!r} ({entry['source']}, its point "
             f"{entry['point'] + 1}) on {entry['kept']} in {entry['run_folder']}: read back from {entry['path']}, "
             "not simulated again")
+
+
+#: what read_back returns on an MPI rank other than 0, which has nothing to compute for a reused point
+NOT_ROOT = "not root"
+
+
+def read_back(pp, folder, check):
+    """The records of the run the point plan reuses, or None when it reuses none or the kept run is
+    damaged (then marked so: the point is simulated and the entry replaced). check() reads and checks
+    the kept files on rank 0, returning (records, None) or (None, why); every rank takes rank 0's
+    verdict, the files are copied into `folder`, and ranks other than 0 get NOT_ROOT."""
+    if pp.reuse is None:
+        return None
+    records, why = check() if is_root() else (None, None)
+    if world().bcast(why) is not None:
+        set_damaged(pp, why)
+        return None
+    if not is_root():
+        return NOT_ROOT
+    restore(pp, folder)
+    return records
 
 
 def restore(pp, folder) -> list[Path]:

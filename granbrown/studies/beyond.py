@@ -137,10 +137,9 @@ def run(args):
             "flow T/T_g | D* ÷ theory | MSD(t*max) ÷ Eq. (2.26) | backflow_estimate shift |")
     lines = ["# Beyond Boltzmann–Lorentz: the measurements", "",
              f"Regenerate: `{command(NAME)}` (edmd, the Fig. 7 tracer; the write-up is "
-             "[beyond_boltzmann.md](beyond_boltzmann.md)). Errors are one standard error. Temperatures are divided "
-             "by 1 − M/M_tot, the exact equilibrium effect of zero total momentum on a tracer of mass share "
-             "M/M_tot (large in the small boxes), and D* and the MSD by (1 − M/M_tot)² (the tracer moves 1 − M/M_tot "
-             "times its coordinate relative to the rest); the theory is taken at each run's measured ε.", "", head,
+             "[beyond_boltzmann.md](beyond_boltzmann.md)). Errors are one standard error. Every theory value is "
+             "taken at the run's measured ε and for its own finite gas (theory.md §5.6: zero total momentum, a "
+             "tracer of mass share M/M_tot, large in the small boxes).", "", head,
              "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         f = lambda key, ref: f"{r[key] / r[ref]:.3f} ± {r[key + '_stderr'] / r[ref]:.3f}"  # noqa: E731

@@ -15,7 +15,6 @@ from analysis.dumps import Trajectory, per_atom_samples
 from analysis.ensemble import tracer_series
 from ... import theory
 from ...errors import ParameterError, SceneError
-from ...parallel import is_root, world
 from ...progress import progress
 from ...theory.hydrodynamics import box_length, number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
@@ -250,15 +249,9 @@ class EDMDEngine(Engine):
         folder = self._folder(index)
         folder.mkdir(parents=True, exist_ok=True)
         paths = [folder / f"replica_{r:04d}.npz" for r in range(o["replicas"])]
-        records = None
-        if pp.reuse is not None:                      # the plan found this point in the run store
-            records, why = _kept_records(pp.reuse, setup, settings) if is_root() else (None, None)
-            if world().bcast(why) is None:            # every rank: rank 0's verdict on the kept files
-                if not is_root():
-                    return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
-                run_store.restore(pp, folder)
-            else:
-                run_store.set_damaged(pp, why)
+        records = run_store.read_back(pp, folder, lambda: _kept_records(pp.reuse, setup, settings))
+        if records is run_store.NOT_ROOT:
+            return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
         if records is None:
             run_store.warn_damaged(self.plan, pp, index)
             bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")

@@ -12,7 +12,6 @@ from analysis import observables as obs
 from analysis.dumps import read_dump, read_thermo
 from ... import theory
 from ...errors import DomainError, DumpError, MDError, ParameterError, SceneError
-from ...parallel import is_root, world
 from ...progress import progress
 from ...theory.hydrodynamics import number_density, shear_instability_length
 from ...validation import is_boolean, is_in, is_integer, is_positive
@@ -184,15 +183,10 @@ class MDEngine(Engine):
         point = self.out_dir / f"md_point_{index:02d}"
         folders = [point / f"replica_{r:03d}" for r in range(o["replicas"])]
         seeds = [replica_seed(run["seed"], index, r) for r in range(o["replicas"])]
-        replicas = None                               # (record, trajectory, history) of each
-        if pp.reuse is not None:                      # the plan found this point in the run store
-            replicas, why = _kept_replicas(pp.reuse, setup, seeds) if is_root() else (None, None)
-            if world().bcast(why) is None:            # every rank: rank 0's verdict on the kept files
-                if not is_root():
-                    return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
-                run_store.restore(pp, point)
-            else:
-                run_store.set_damaged(pp, why)
+        # (record, trajectory, history) of each replica, when the plan found this point in the run store
+        replicas = run_store.read_back(pp, point, lambda: _kept_replicas(pp.reuse, setup, seeds))
+        if replicas is run_store.NOT_ROOT:
+            return PointResult(parameters=p.to_dict(), theory={}, counters={"rank": "non-root"})
         if replicas is None:
             run_store.warn_damaged(self.plan, pp, index)
             bar = progress(self.progress, o["replicas"], f"point {index + 1}/{len(self.plan.points)}", "replica")
