@@ -51,7 +51,7 @@ STUDIES = {
                       "crossval.md"),
     "accuracy-cost": Study("granbrown.studies.accuracy_cost", "error against wall time, every engine and knob",
                            "accuracy_cost.md"),
-    "finite-gas": Study("granbrown.studies.finite_gas", "the tracer in gases of 60 to 400 disks against the "
+    "finite-gas": Study("granbrown.studies.finite_gas", "the tracer in gases of 60 to 3025 disks against the "
                         "finite-gas theory", "finite_gas.md"),
     "paper": Study("granbrown.studies.paper", "every figure of the paper at the paper's parameters", "paper.md"),
 }

@@ -2,7 +2,8 @@
 against the finite-gas theory (granbrown/theory/finite_gas.py) and the equilibrium rule it replaces
 (docs/finite_gas.md).
 
-    granbrown study finite-gas --out docs/ [--replicas 600] [--sizes 60 100 200 400] [--alphas 0.9 0.8]
+    granbrown study finite-gas --out docs/ [--replicas 500] [--sizes 60 100 200 400 1000] [--alphas 0.9 0.8]
+                               [--many 100:2:1200 3025:1:500]
 
 One edmd run per (α, N, K), kept in RUNS/finite_gas/<tag> (resumed).
 """
@@ -32,8 +33,9 @@ PAPER_PROTOCOL = {"N": 3025, "replicas": 501, "T_rel": 0.0246 / 1.1134, "msd_rel
 
 
 def add_arguments(parser):
-    parser.add_argument("--replicas", type=int, default=600, help="gases per point (default 600)")
-    parser.add_argument("--sizes", type=int, nargs="+", default=[60, 100, 200, 400], help="gas sizes N, one tracer")
+    parser.add_argument("--replicas", type=int, default=500, help="gases per point (default 500)")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[60, 100, 200, 400, 1000],
+                        help="gas sizes N, one tracer, at every alpha")
     parser.add_argument("--alphas", type=float, nargs="+", default=[0.9, 0.8], help="tracer restitutions")
     parser.add_argument("--many", nargs="*", default=[], metavar="N:K:REPLICAS",
                         help="points with K tracers per gas of N disks, at alpha = 0.9 (e.g. 100:2:1500)")
@@ -166,7 +168,7 @@ def figure(rows, path):
         old = [finite_gas.equilibrium_share_factor("temperature" if q == "T" else "msd", v, 1) for v in s]
         ax.plot(s, old, "k--", lw=1, label="equilibrium rule (1 − s)" + ("" if q == "T" else "²"))
         ax.set(xscale="log", xlabel="s = M/M_tot (one tracer's share of the mass)", ylabel=label)
-        ax.set_xticks([0.1, 0.15, 0.2, 0.3, 0.4, 0.5])
+        ax.set_xticks([v for v in (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5) if s[0] <= v <= s[-1]])
         ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.grid(alpha=0.3, which="both")
