@@ -37,11 +37,12 @@ def _git(root, *args):
                           check=True, env=env).stdout.strip()
 
 
-def git_state(root=PACKAGE_ROOT) -> dict | None:
+def git_state(root=PACKAGE_ROOT, exclude=()) -> dict | None:
     """{"commit": the full hash of HEAD, "dirty": uncommitted changes to tracked files} of the
     checkout whose top folder is `root`; None when `root` is not the top of one (an installed
     package, even one inside another repository). A checkout whose commit git cannot give
-    (git missing, a refused repository) is None with one warning."""
+    (git missing, a refused repository) is None with one warning. `exclude`: folders inside the
+    checkout whose changes do not count (where a study writes the page being made)."""
     root = Path(root).resolve()
     if not (root / ".git").exists():
         return None
@@ -49,7 +50,9 @@ def git_state(root=PACKAGE_ROOT) -> dict | None:
         if Path(_git(root, "rev-parse", "--show-toplevel")).resolve() != root:
             return None
         commit = _git(root, "rev-parse", "HEAD")
-        dirty = bool(_git(root, "status", "--porcelain", "--untracked-files=no"))
+        skip = [f":(exclude){Path(e).resolve().relative_to(root)}" for e in exclude
+                if Path(e).resolve().is_relative_to(root) and Path(e).resolve() != root]
+        dirty = bool(_git(root, "status", "--porcelain", "--untracked-files=no", *(["--", ".", *skip] if skip else [])))
     except (OSError, subprocess.SubprocessError) as err:
         why = (err.stderr or "").strip().splitlines()[-1:] if isinstance(err, subprocess.CalledProcessError) else []
         warnings.warn(f"provenance: {root} is a git checkout but git cannot give its commit "

@@ -474,7 +474,7 @@ def write_page(out, rows, bl, cases_meta, command):
         from .finite_gas import cost_section, read_rows as finite_rows
         lines += cost_section(finite_rows(small))
     lines += ["Data: [accuracy_cost.csv](accuracy_cost.csv)."]
-    (out / "accuracy_cost.md").write_text("\n".join([lines[0], "", made_from(), *lines[1:]]) + "\n")
+    (out / "accuracy_cost.md").write_text("\n".join([lines[0], "", made_from(out), *lines[1:]]) + "\n")
 
 
 def run(args):

@@ -34,16 +34,17 @@ def write_page(path, lines):
     """A study's Markdown page, one line per entry of `lines`, with the line that says which commit
     and day made it after its title."""
     lines = list(lines)
-    lines[1:1] = ["", made_from()]
+    lines[1:1] = ["", made_from(Path(path).parent)]
     Path(path).write_text("\n".join(lines) + "\n")
     return path
 
 
-def made_from():
+def made_from(out=None):
     """'Made from commit abc1234 (…) on YYYY-MM-DD.': the checkout the package runs from, if it is
-    one (provenance.git_state, as every results.json records it)."""
+    one (provenance.git_state, as every results.json records it); changes in `out`, where the
+    study writes its page, figures and CSV, are the study's own and do not count."""
     from datetime import date
-    git = git_state()
+    git = git_state(exclude=() if out is None else (out,))
     if git is None:
         return f"Made by an installed granbrown (no git checkout) on {date.today().isoformat()}."
     dirty = " with uncommitted changes" if git["dirty"] else ""

@@ -37,8 +37,8 @@ def add_arguments(parser):
     parser.add_argument("--sizes", type=int, nargs="+", default=[60, 100, 200, 400, 1000],
                         help="gas sizes N, one tracer, at every alpha")
     parser.add_argument("--alphas", type=float, nargs="+", default=[0.9, 0.8], help="tracer restitutions")
-    parser.add_argument("--many", nargs="*", default=[], metavar="N:K:REPLICAS",
-                        help="points with K tracers per gas of N disks, at alpha = 0.9 (e.g. 100:2:1500)")
+    parser.add_argument("--many", nargs="*", default=["100:2:1200", "3025:1:500"], metavar="N:K:REPLICAS",
+                        help="more points at alpha = 0.9: K tracers per gas of N disks (default 100:2:1200 3025:1:500)")
     parser.add_argument("--seed", type=int, default=21)
 
 
