@@ -134,7 +134,8 @@ def cost_section(rows, heading="##"):
              "T∞/T_g vs theory (σ) | MSD vs theory (σ) |", "|---|---|---|---|---|---|---|---|"]
     for r in table:
         sig = lambda v: "—" if not math.isfinite(v) else f"{v:+.1f}"  # noqa: E731
-        lines.append(f"| {r['N']} | {r['s']:.3f} | {r['replicas']} | {r['collisions']:.3g} | {duration(r['wall_s'])} | "
+        name = f"{r['N']} (the paper's protocol)" if r is ref else str(r["N"])
+        lines.append(f"| {name} | {r['s']:.3f} | {r['replicas']} | {r['collisions']:.3g} | {duration(r['wall_s'])} | "
                      f"{r['wall_s'] / ref['wall_s']:.2f} | {sig(r['T_sigma'])} | {sig(r['msd_sigma'])} |")
     return lines + [""]
 
