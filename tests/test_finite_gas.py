@@ -5,7 +5,9 @@ import pytest
 from scipy.integrate import quad_vec
 from scipy.linalg import expm, solve_continuous_lyapunov
 
+from conftest import Z, run_points, scene_dict
 from granbrown import theory
+from granbrown.engines.gas_tracers import finite_gas_factor
 from granbrown.errors import DomainError, ParameterError
 from granbrown.parameters import Parameters
 from granbrown.theory import finite_gas as fg
@@ -42,7 +44,6 @@ def test_msd_and_relaxation_are_the_langevin_model_s(tracers, share, ratio0):
     C0 = ratio0 * np.eye(tracers)
     cov = lambda w: C + expm(-A * w) @ (C0 - C) @ expm(-A * w)  # noqa: E731
     A1, A0 = np.linalg.inv(A), 1 / (1 - eps)
-    unit = p.a / (1 - eps) ** 3          # the unbounded gas's long-time MSD slope per τ, in l*² per t*: d·1
     for t_star in (0.05, 1.0, 6.0):
         tau = t_star / (1 - eps)
         assert fg.temperature_ratio([t_star], p, share, tracers, ratio0)[0] == pytest.approx(cov(tau)[0, 0], rel=1e-9)
@@ -53,7 +54,6 @@ def test_msd_and_relaxation_are_the_langevin_model_s(tracers, share, ratio0):
                       0, tau, epsabs=0, epsrel=1e-11)[0][0]
         ratio = fg.correction("msd", p, share, tracers, [t_star], ratio0)[0]
         assert ratio == pytest.approx(m / m0, rel=1e-8), t_star
-        assert unit > 0
 
 
 def test_no_share_gives_the_unbounded_gas_exactly():
@@ -114,7 +114,6 @@ SMALL_GAS = dict(dimension=2, mass_ratio=0.02, alpha=0.9, alpha_g=0.97, solid_fr
 
 
 def _small_gas_run(tmp_path, tracers, replicas, seed):
-    from conftest import run_points, scene_dict
     data = scene_dict("edmd", SMALL_GAS, {"seed": seed, "t_star_max": 5.0, "samples": 10},
                       ("temperature_ratio",), {"gas_particles": 100, "tracers": tracers, "replicas": replicas})
     return run_points(data, tmp_path)[0]
@@ -125,8 +124,6 @@ def _small_gas_run(tmp_path, tracers, replicas, seed):
 def test_small_gas_temperature_is_the_finite_gas_s_and_not_the_equilibrium_rule_s(tmp_path, tracers, replicas, seed):
     """N = 100, one tracer (s = 0.34) and two (K s = 0.51): T∞/T_g within 4σ of the finite gas's
     finite-Δ Sonine level at the measured ε, and more than 4σ from the equilibrium rule's."""
-    from conftest import Z
-    from granbrown.engines.gas_tracers import finite_gas_factor
     pt = _small_gas_run(tmp_path, tracers, replicas, seed)
     assert pt.scalars["hcs_ok"], pt.scalars["hcs_reason"]
     T, dT = pt.scalar("temperature_ratio_plateau")

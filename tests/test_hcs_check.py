@@ -25,8 +25,8 @@ def test_no_false_alarm_in_small_homogeneous_gases():
         records = _records(rng, n, 3000)
         ok, reason, flow, density = hcs_verdict(records, 0.01)
         assert ok, (n, reason)
-        # the worst single replica would have raised the old alarm (one check above 3)
-        assert max(r["gas_check"]["density_ratio"] for r in records) > 3.0 or n > 30
+        if n == 30:     # the worst single replica would have raised the old alarm (one check above 3)
+            assert max(r["gas_check"]["density_ratio"] for r in records) > 3.0
 
 
 def test_clustering_gas_still_raises_the_alarm():

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import provenance, theory
+from ..engines import plateaus
 from ..engines.gas_tracers import finite_gas_factor
 from ..errors import GranbrownError
 from ..parameters import Parameters
@@ -87,9 +88,7 @@ def result_notes(results):
 
 def point_parameters(pt):
     """The point's parameters at the ε its theory entry used (an MD run's measured ε)."""
-    p = Parameters(**pt["parameters"])
-    eps = pt["theory"].get("epsilon")
-    return theory.at_epsilon(p, eps) if eps and not math.isclose(eps, theory.epsilon(p), rel_tol=1e-12) else p
+    return plateaus.point_parameters(Parameters(**pt["parameters"]), pt["theory"])
 
 
 #: series → {theory label: curve of (t*, p, T(0)/T_g(0))}

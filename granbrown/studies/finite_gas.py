@@ -9,6 +9,7 @@ One edmd run per (α, N, K), kept in RUNS/finite_gas/<tag> (resumed).
 """
 from __future__ import annotations
 
+import csv
 import math
 from pathlib import Path
 
@@ -17,6 +18,9 @@ import numpy as np
 
 from .. import theory
 from ..api import run_scene
+from ..calibration import rate
+from ..engines.edmd.engine import cells_for
+from ..projection import duration
 from ..engines.gas_tracers import finite_gas_factor
 from ..parameters import Parameters
 from ..results import write_rows
@@ -79,7 +83,6 @@ def row_of(pt, alpha):
 
 def read_rows(path):
     """The rows of the finite_gas.csv this study wrote, numbers as numbers."""
-    import csv
     ints = {"N", "K", "replicas", "trajectories"}
     with Path(path).open(newline="") as fh:
         return [{k: int(v) if k in ints else float(v) for k, v in r.items()} for r in csv.DictReader(fh)]
@@ -89,8 +92,6 @@ def cost_rows(rows, alpha=0.9):
     """What the paper's Fig. 7 precision costs in a smaller gas with the finite-gas theory applied:
     replicas for its relative errors on T∞/T_g and MSD (errors scale as 1/√replicas from each run's
     own), collisions, and the wall time on 2 cores at the cost model's rate (calibration.rate)."""
-    from ..calibration import rate
-    from ..engines.edmd.engine import cells_for
     phi = 1.0383e-3
     cells = cells_for({"cell_particles": "auto"}, phi)
     out = []
@@ -114,7 +115,6 @@ def cost_rows(rows, alpha=0.9):
 
 def cost_section(rows, heading="##"):
     """The page's lines: the paper's Fig. 7 precision by exact small gases, against its own protocol."""
-    from ..projection import duration
     table = cost_rows(rows)
     if len(table) < 2:
         return []
@@ -262,4 +262,4 @@ def _line(r):
     return (f"alpha {r['alpha']:g} N {r['N']} K {r['K']} s {r['s']:.4f}: T {r['T']:.4f} ± {r['T_stderr']:.4f} "
             f"theory {r['T_theory']:.4f} ({r['T_theory_sigma']:+.1f} σ; old {r['T_old_sigma']:+.1f} σ), "
             f"MSD {r['msd']:.3f} ± {r['msd_stderr']:.3f} theory {r['msd_theory']:.3f} ({r['msd_theory_sigma']:+.1f} σ; "
-            f"old {r['msd_old_sigma']:+.1f} σ) [{r['wall_core_s']:.0f} core-s]" + ("" if math.isfinite(r["T"]) else ""))
+            f"old {r['msd_old_sigma']:+.1f} σ) [{r['wall_core_s']:.0f} core-s]")

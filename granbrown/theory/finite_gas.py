@@ -13,6 +13,7 @@ from ._numerics import t_minus_one_plus_exp
 from .finite_mass import hcs_temperature_ratio, reduced_diffusion_maxwell
 from .fokker_planck import (_nonnegative_times, asymptotic_temperature_ratio, at_epsilon, epsilon,
                             require_fp_domain)
+from .fokker_planck import msd_reduced as msd_unbounded, temperature_ratio as temperature_unbounded
 from ..validation import positive
 
 
@@ -145,7 +146,6 @@ def correction(quantity, p, share, tracers, t_star=None, initial_ratio=1.0):
         if t_star is None:
             raise ParameterError("t_star", f"the times of the {quantity} series", t_star)
         t_star = np.asarray(t_star, dtype=float)
-        from .fokker_planck import msd_reduced as msd_unbounded, temperature_ratio as temperature_unbounded
         if quantity == "msd":
             return msd_reduced(t_star, p, share, tracers, initial_ratio) / msd_unbounded(t_star, p, initial_ratio)
         return temperature_ratio(t_star, p, share, tracers, initial_ratio) / temperature_unbounded(t_star, p,
