@@ -2,15 +2,20 @@
 against the finite-gas theory (granbrown/theory/finite_gas.py) and the equilibrium rule it replaces
 (docs/finite_gas.md).
 
-    granbrown study finite-gas --out docs/ [--replicas 500] [--sizes 60 100 200 400 1000] [--alphas 0.9 0.8]
-                               [--many 100:2:1200 3025:1:500]
+    granbrown study finite-gas --out docs/ [--replicas 500] [--sizes 60:2500 100 200 400 1000] [--alphas 0.9 0.8]
+                               [--many 100:2:1200 3025:1:500 3025:1:500:0.8]
 
-One edmd run per (α, N, K), kept in RUNS/finite_gas/<tag> (resumed).
+One edmd run per (α, N, K, replicas), kept in RUNS/finite_gas/<tag> (resumed). A run of more replicas
+starts from the replicas a smaller run of the same point already has (hard links: replica r's seed
+does not depend on how many replicas there are), so a study asked for more precision simulates only
+the difference.
 """
 from __future__ import annotations
 
 import csv
 import math
+import os
+import re
 from pathlib import Path
 
 import matplotlib.ticker
@@ -38,19 +43,71 @@ PAPER_PROTOCOL = {"N": 3025, "replicas": 501, "T_rel": 0.0246 / 1.1134, "msd_rel
 
 def add_arguments(parser):
     parser.add_argument("--replicas", type=int, default=500, help="gases per point (default 500)")
-    parser.add_argument("--sizes", type=int, nargs="+", default=[60, 100, 200, 400, 1000],
-                        help="gas sizes N, one tracer, at every alpha")
+    parser.add_argument("--sizes", nargs="+", default=["60", "100", "200", "400", "1000"], metavar="N[:REPLICAS]",
+                        help="gas sizes N, one tracer, at every alpha (REPLICAS: that size's own count)")
     parser.add_argument("--alphas", type=float, nargs="+", default=[0.9, 0.8], help="tracer restitutions")
-    parser.add_argument("--many", nargs="*", default=["100:2:1200", "3025:1:500"], metavar="N:K:REPLICAS",
-                        help="more points at alpha = 0.9: K tracers per gas of N disks (default 100:2:1200 3025:1:500)")
+    parser.add_argument("--many", nargs="*", default=["100:2:1200", "3025:1:500"], metavar="N:K:REPLICAS[:ALPHA]",
+                        help="more points: K tracers per gas of N disks (ALPHA default 0.9; "
+                             "default 100:2:1200 3025:1:500)")
     parser.add_argument("--seed", type=int, default=21)
+    parser.add_argument("--workers", type=int, default=0, help="replicas at once (default 0: one per core)")
 
 
-def _run(runs, alpha, n, k, replicas, seed):
+def points(args):
+    """(alpha, N, K, replicas) of every point the arguments ask for, in the page's order; a bad
+    entry is refused in one line naming it."""
+    out = []
+    for alpha in args.alphas:
+        for spec in args.sizes:
+            parts = str(spec).split(":")
+            if len(parts) > 2 or not all(p.isdigit() for p in parts):
+                raise SystemExit(f"granbrown study finite-gas: --sizes takes N or N:REPLICAS, got {spec!r}")
+            out.append((alpha, int(parts[0]), 1, int(parts[1]) if len(parts) == 2 else args.replicas))
+    for spec in args.many:
+        parts = spec.split(":")
+        try:
+            n, k, replicas = (int(v) for v in parts[:3])
+            alpha = float(parts[3]) if len(parts) == 4 else 0.9
+            if len(parts) not in (3, 4):
+                raise ValueError
+        except ValueError:
+            raise SystemExit(f"granbrown study finite-gas: --many takes N:K:REPLICAS[:ALPHA], got {spec!r}") from None
+        out.append((alpha, n, k, replicas))
+    return out
+
+
+_TAG = re.compile(r"a(?P<alpha>[0-9.]+)_n(?P<n>\d+)_k(?P<k>\d+)_r(?P<replicas>\d+)_s(?P<seed>\d+)$")
+
+
+def reuse_smaller(folder):
+    """Hard-link into `folder` the replicas of the largest smaller run of the same point beside it
+    (same α, N, K and seed): the engine's resume checks each one's fingerprint and runs the rest.
+    Returns how many were linked."""
+    me = _TAG.match(folder.name)
+    if me is None or (folder / "edmd_point_00").exists():
+        return 0
+    same = [m for m in (_TAG.match(f.name) for f in folder.parent.glob("a*_n*_k*_r*_s*")) if m
+            and all(m[key] == me[key] for key in ("alpha", "n", "k", "seed")) and int(m["replicas"]) < int(me["replicas"])]
+    if not same:
+        return 0
+    donor = folder.parent / max(same, key=lambda m: int(m["replicas"])).string / "edmd_point_00"
+    target = folder / "edmd_point_00"
+    target.mkdir(parents=True)
+    linked = 0
+    for f in sorted(donor.glob("replica_[0-9][0-9][0-9][0-9].npz")):
+        os.link(f, target / f.name)
+        linked += 1
+    return linked
+
+
+def _run(runs, alpha, n, k, replicas, seed, workers=0):
     tag = f"a{alpha:g}_n{n}_k{k}_r{replicas}_s{seed}"
+    linked = reuse_smaller(Path(runs) / "finite_gas" / tag)
+    if linked:
+        print(f"{tag}: {linked} replicas from a smaller run of this point reused", flush=True)
     res = run_scene("fig7", out=Path(runs) / "finite_gas" / tag, resume=True, progress=False, report=False,
                     overrides=[f"system.alpha={alpha}", f"edmd.gas_particles={n}", f"edmd.tracers={k}",
-                               f"edmd.replicas={replicas}", f"run.seed={seed}",
+                               f"edmd.replicas={replicas}", f"run.seed={seed}", f"edmd.workers={workers}",
                                'observe.quantities=["temperature_ratio", "msd"]'])
     return res.points[0]
 
@@ -194,13 +251,8 @@ def _holds(rows):
 def run(args):
     runs, out = prepare(args)
     rows = []
-    for alpha in args.alphas:
-        for n in args.sizes:
-            rows.append(row_of(_run(runs, alpha, n, 1, args.replicas, args.seed), alpha))
-            print(_line(rows[-1]), flush=True)
-    for spec in args.many:
-        n, k, replicas = (int(v) for v in spec.split(":"))
-        rows.append(row_of(_run(runs, 0.9, n, k, replicas, args.seed), 0.9))
+    for alpha, n, k, replicas in points(args):
+        rows.append(row_of(_run(runs, alpha, n, k, replicas, args.seed, args.workers), alpha))
         print(_line(rows[-1]), flush=True)
     write_rows(rows, out / "finite_gas.csv")
     figure(rows, out / "finite_gas.png")

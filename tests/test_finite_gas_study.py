@@ -1,0 +1,56 @@
+"""The finite-gas study's bookkeeping: which points it runs, and a run of more replicas starting
+from a smaller run of the same point."""
+import argparse
+
+import pytest
+
+from granbrown.studies import finite_gas as study
+
+
+def _args(*argv):
+    parser = argparse.ArgumentParser()
+    study.add_arguments(parser)
+    return parser.parse_args(list(argv))
+
+
+def test_points_take_a_count_per_size_and_an_alpha_per_extra_point():
+    args = _args("--replicas", "7", "--sizes", "60:2500", "100", "--alphas", "0.9", "0.8",
+                 "--many", "3025:10:250", "3025:1:500:0.8")
+    assert study.points(args) == [(0.9, 60, 1, 2500), (0.9, 100, 1, 7), (0.8, 60, 1, 2500), (0.8, 100, 1, 7),
+                                  (0.9, 3025, 10, 250), (0.8, 3025, 1, 500)]
+
+
+@pytest.mark.parametrize("option, value", [("--sizes", "60:x"), ("--sizes", "60:1:2"), ("--many", "100:2"),
+                                           ("--many", "100:2:5:0.8:1"), ("--many", "100:two:5")])
+def test_a_bad_point_is_refused_naming_it(option, value):
+    with pytest.raises(SystemExit, match=f"{option} takes .*{value!r}"):
+        study.points(_args(option, value))
+
+
+def _replicas(folder, count, text="x"):
+    point = folder / "edmd_point_00"
+    point.mkdir(parents=True)
+    for r in range(count):
+        (point / f"replica_{r:04d}.npz").write_text(f"{text}{r}")
+
+
+def test_a_bigger_run_links_the_largest_smaller_run_of_the_same_point(tmp_path):
+    _replicas(tmp_path / "a0.9_n60_k1_r3_s21", 3, "small")
+    _replicas(tmp_path / "a0.9_n60_k1_r5_s21", 5, "mid")
+    _replicas(tmp_path / "a0.9_n60_k1_r4_s22", 4, "other seed")
+    _replicas(tmp_path / "a0.8_n60_k1_r6_s21", 6, "other alpha")
+    target = tmp_path / "a0.9_n60_k1_r9_s21"
+    assert study.reuse_smaller(target) == 5
+    held = sorted(p.name for p in (target / "edmd_point_00").iterdir())
+    assert held == [f"replica_{r:04d}.npz" for r in range(5)]
+    assert (target / "edmd_point_00" / "replica_0004.npz").read_text() == "mid4"
+    assert (target / "edmd_point_00" / "replica_0004.npz").stat().st_nlink == 2
+
+
+def test_nothing_is_linked_into_a_run_begun_or_without_a_smaller_one(tmp_path):
+    _replicas(tmp_path / "a0.9_n60_k1_r3_s21", 3)
+    assert study.reuse_smaller(tmp_path / "a0.9_n60_k1_r2_s21") == 0      # only smaller runs give
+    begun = tmp_path / "a0.9_n60_k1_r9_s21"
+    _replicas(begun, 1, "begun")
+    assert study.reuse_smaller(begun) == 0
+    assert sorted(p.name for p in (begun / "edmd_point_00").iterdir()) == ["replica_0000.npz"]
