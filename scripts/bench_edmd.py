@@ -18,16 +18,30 @@ each prediction tests; a least-squares fit over cell sizes and densities of
 wall/collision = q·(crossings + stale events) + b·(pair tests) + c gives the cost of an event's
 calendar and bookkeeping (q), of one pair test (b) and of a collision besides its tests (c).
 
+--against-c DIR: edmd in 3D side by side with F. Smallenburg's event-driven C codes (EPJE 45, 22
+(2022); MIT; a checkout of github.com/FSmallenburg/EDMD at DIR, which this project does not
+contain). Each C code (`Cell`: every pair's event in the calendar, cell lists; `Single`: one
+event per particle, neighbour lists) is copied into a scratch folder, patched there (FCC start at
+N and φ, counters of events, crossings and pair tests, the main loop timed from N collisions on
+for `--collisions` more) and built with its own flags (gcc -Ofast -funroll-loops -march=native);
+edmd runs the same N and φ elastic (α_g = 1, one tracer of the gas's own mass and size), from N
+collisions on. Both in fresh processes, alternating, `--rounds` times; medians and the ratio, then
+events, pair tests per collision and ns per event of both, so the factor is located.
+
     python scripts/bench_edmd.py [--collisions 1000000] [--skip-large]
     python scripts/bench_edmd.py --against 8912757 [--rounds 3] [--breakdown]
+    python scripts/bench_edmd.py --against-c ~/EDMD [--collisions 1500000] [--rounds 3] [--n 4000]
 """
 import argparse
 import json
 import math
 import os
 import statistics
+import re
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -46,13 +60,15 @@ BREAKDOWN_CELLS = {1.04e-3: (1.0, 3.0, 8.0, 16.0, 24.0, 32.0), 0.01: (1.0, 3.0, 
 _SNIPPET = """
 import json, sys
 from granbrown.engines.edmd.throughput import throughput
-print(json.dumps(throughput(int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]))))
+extra = {} if len(sys.argv) == 5 else {"d": int(sys.argv[5]), "alpha_g": float(sys.argv[6])}
+print(json.dumps(throughput(int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]), **extra)))
 """
 
 
-def timed(tree, n, phi, collisions, cells):
+def timed(tree, n, phi, collisions, cells, d=2, alpha_g=None):
     """throughput() of the engine in source tree `tree`, in a fresh process."""
-    out = subprocess.run([sys.executable, "-c", _SNIPPET, str(n), repr(phi), str(collisions), repr(cells)],
+    extra = [] if d == 2 and alpha_g is None else [str(d), repr(0.99 if alpha_g is None else alpha_g)]
+    out = subprocess.run([sys.executable, "-c", _SNIPPET, str(n), repr(phi), str(collisions), repr(cells), *extra],
                          cwd=tree, env={**os.environ, "PYTHONPATH": str(tree)}, capture_output=True, text=True)
     if out.returncode:
         raise SystemExit(f"{tree}: {out.stderr.strip().splitlines()[-1]}")
@@ -80,7 +96,14 @@ def main():
     ap.add_argument("--against", metavar="REV", help=f"A/B against the engine of this git revision (e.g. {OLD_ENGINE})")
     ap.add_argument("--rounds", type=int, default=3, help="alternating runs per engine and gas in the A/B")
     ap.add_argument("--breakdown", action="store_true", help="the time per event, per pair test and per collision")
+    ap.add_argument("--against-c", metavar="DIR", help="a checkout of github.com/FSmallenburg/EDMD: 3D side by side")
+    ap.add_argument("--n", type=int, default=4000, help="particles in the side-by-side (default 4000, an FCC number)")
+    ap.add_argument("--phis", type=float, nargs="+", default=[0.01, 0.1, 0.3], help="3D packing fractions")
+    ap.add_argument("--edmd-cells", type=float, nargs="*", default=[],
+                    help="edmd cell sizes (particles per cell) to try per φ (default: the engine's auto)")
     args = ap.parse_args()
+    if args.against_c:
+        return against_c(Path(args.against_c).expanduser(), args)
     old = worktree(args.against) if args.against else None
     if args.breakdown:
         return breakdown(args.collisions, old)
@@ -136,6 +159,115 @@ def ab(old, collisions, rounds):
         ma, mb = statistics.median(a), statistics.median(b)
         runs = lambda v: f"{statistics.median(v):.3g} ({', '.join(f'{x:.3g}' for x in v)})"   # noqa: E731
         print(f"{phi:8.5f} {old_cells:9g} {runs(a):>34s} {new_cells:9g} {runs(b):>34s} {mb / ma:8.2f}", flush=True)
+
+
+# --- side by side with the C codes ------------------------------------------------------------
+
+#: the C codes' folders and sources in the EDMD checkout
+C_CODES = {"Cell": "Cell/mdCell.c", "Single": "Single/mdSingle.c"}
+#: (pattern, replacement) applied to a C code's copy: FCC start at N and φ, no periodic output,
+#: counters, and the main loop run by collisions and timed (each pattern must be found once)
+_C_PATCHES = (
+    (r"int initialconfig = 0;", "int initialconfig = 1;"),
+    (r"double packfrac = [0-9.]+;", "double packfrac = GB_PHI;"),
+    (r"\nint N = 4000;", "\nint N = GB_N;"),
+    (r"double writeinterval = 1;", "double writeinterval = 1e30;"),
+    (r'#include "md\w+\.h"', "\\g<0>\n#include <time.h>\nlong gb_events = 0, gb_tests = 0;"),
+    (r"simtime = ev->eventtime;", "simtime = ev->eventtime; gb_events++;"),
+    (r"double dt2 = simtime - p2->t;", "gb_tests++; double dt2 = simtime - p2->t;"),
+    (r"while \(simtime <= maxtime\)\s*\{\s*step\(\);\s*\}\s*simtime = maxtime;\s*printstuff\(\);\s*outputsnapshot\(\);",
+     """while (colcounter < (unsigned) GB_N) step();
+    long e0 = gb_events, t0 = gb_tests; unsigned c0 = colcounter;
+    struct timespec w0, w1;
+    clock_gettime(CLOCK_MONOTONIC, &w0);
+    while (colcounter < c0 + (unsigned) GB_COLLISIONS) step();
+    clock_gettime(CLOCK_MONOTONIC, &w1);
+    double wall = (w1.tv_sec - w0.tv_sec) + 1e-9 * (w1.tv_nsec - w0.tv_nsec);
+    printf("GRANBROWN {\\"collisions\\": %u, \\"wall_s\\": %.6f, \\"events\\": %ld, \\"tests\\": %ld}\\n",
+           colcounter - c0, wall, gb_events - e0, gb_tests - t0);"""),
+)
+
+
+def build_c(checkout, code, n, phi, collisions, scratch):
+    """The C code `code` of the EDMD checkout, patched and built in `scratch`; its executable."""
+    src = checkout / C_CODES[code]
+    folder = scratch / f"{code}_{n}_{phi:g}"
+    if folder.exists():
+        shutil.rmtree(folder)
+    shutil.copytree(src.parent, folder)
+    text = src.read_text()
+    for pattern, repl in _C_PATCHES:
+        text, k = re.subn(pattern, lambda m, r=repl: r.replace("\\g<0>", m.group(0)), text, count=1)
+        if k != 1:
+            raise SystemExit(f"{src}: the benchmark's patch did not apply (pattern {pattern!r} not found); "
+                             "this script knows the EDMD checkout of commit 2d0c862")
+    (folder / src.name).write_text(text)
+    exe = folder / "md"
+    subprocess.run(["gcc", "-Wall", "-Ofast", "-funroll-loops", "-march=native", f"-DGB_N={n}", f"-DGB_PHI={phi!r}",
+                    f"-DGB_COLLISIONS={collisions}", src.name, "-o", "md", "-lm"], cwd=folder, check=True,
+                   capture_output=True)
+    return exe
+
+
+def timed_c(exe):
+    out = subprocess.run([str(exe)], cwd=exe.parent, capture_output=True, text=True, check=True)
+    line = next(ln for ln in out.stdout.splitlines() if ln.startswith("GRANBROWN "))
+    r = json.loads(line.split(" ", 1)[1])
+    r["collisions_per_s"] = r["collisions"] / r["wall_s"]
+    return r
+
+
+def against_c(checkout, args):
+    """edmd (3D, elastic) and the C codes at the same N and φ, alternating in fresh processes."""
+    if not (checkout / C_CODES["Cell"]).is_file():
+        raise SystemExit(f"--against-c {checkout}: no {C_CODES['Cell']} there (a checkout of FSmallenburg/EDMD?)")
+    scratch = Path(tempfile.mkdtemp(prefix="granbrown-edmd-c-"))
+    n, rounds, collisions = args.n, args.rounds, args.collisions
+    print(f"3D, N = {n}, {collisions} collisions timed after {n}, {rounds} alternating rounds, one core; "
+          f"C codes built in {scratch}")
+    rows = []
+    for phi in args.phis:
+        exes = {code: build_c(checkout, code, n, phi, collisions, scratch) for code in C_CODES}
+        cells = args.edmd_cells or [auto_cells_3d(phi)]
+        runs = {code: [] for code in C_CODES} | {f"edmd k={k:g}": [] for k in cells}
+        for _ in range(rounds):
+            for code, exe in exes.items():
+                runs[code].append(timed_c(exe))
+            for k in cells:
+                runs[f"edmd k={k:g}"].append(timed(ROOT, n, phi, collisions, k, d=3, alpha_g=1.0))
+        rows.append((phi, runs))
+        _print_c_rows(phi, runs)
+    shutil.rmtree(scratch, ignore_errors=True)
+    print("\nsummary: edmd (best cell size) / C Cell, median of the rounds")
+    for phi, runs in rows:
+        rate = lambda name: statistics.median(r["collisions_per_s"] for r in runs[name])   # noqa: E731
+        best = max((name for name in runs if name.startswith("edmd")), key=rate)
+        print(f"  phi = {phi:g}: {rate(best) / rate('Cell'):.2f} ({best}: {rate(best):.3g}/s; Cell {rate('Cell'):.3g}/s; "
+              f"Single {rate('Single'):.3g}/s)")
+
+
+def auto_cells_3d(phi):
+    from granbrown.engines.edmd.engine import cells_for
+    return cells_for({"cell_particles": "auto"}, phi)
+
+
+def _print_c_rows(phi, runs):
+    print(f"\nphi = {phi:g}")
+    print(f"  {'code':14s} {'coll/s median (rounds)':>40s} {'events/coll':>11s} {'tests/coll':>10s} {'ns/event':>9s}")
+    for name, rs in runs.items():
+        rate = statistics.median(r["collisions_per_s"] for r in rs)
+        if name.startswith("edmd"):
+            r = rs[-1]
+            events = r["events_per_collision"]
+            tests = r.get("tests_per_collision", math.nan)
+        else:
+            r = rs[-1]
+            events = r["events"] / r["collisions"]
+            tests = r["tests"] / r["collisions"]
+        ns = 1e9 / rate / events
+        each = ", ".join(f"{x['collisions_per_s']:.3g}" for x in rs)
+        print(f"  {name:14s} {rate:10.3g} ({each}){'':>4s} "
+              f"{events:11.2f} {tests:10.1f} {ns:9.0f}", flush=True)
 
 
 def _fit(rows):

@@ -37,21 +37,18 @@ PAD = 4
 
 
 def neighbour_tables(m, d, L):
-    """nbr (cells × 3^d): the cells around each cell; shift (cells × 3^d × d): what to add to a
-    position in that neighbour to have its image next to the cell (d = 3 only: the 2D scan works
-    it out itself); layer (2d × 3^(d−1)): for a crossing of code 2·dim + up, the entries of the
-    new cell's nbr row not adjacent before."""
+    """nbr (cells × 3^d): the cells around each cell (the random insertion reads it; the scans work
+    out their neighbours and images themselves); shift: an empty placeholder (the per-neighbour
+    images a 3D table held, 648 bytes a cell, are worked out by periodic() now); layer
+    (2d × 3^(d−1)): for a crossing of code 2·dim + up, the entries of the new cell's nbr row not
+    adjacent before."""
     offsets = np.array(np.meshgrid(*[[-1, 0, 1]] * d, indexing="ij")).reshape(d, -1).T     # (3^d, d)
     coords = np.array(np.meshgrid(*[np.arange(m)] * d, indexing="ij")).reshape(d, -1).T    # (cells, d)
     ids = lambda c: sum(c[..., k] * m**k for k in range(d))                                # noqa: E731
     around = coords[:, None, :] + offsets[None]
     nbr = np.zeros((m**d, 3**d), np.int64)
     nbr[ids(coords)] = ids(around % m)
-    if d == 2:                                  # the 2D scan finds its neighbours and shifts itself
-        return nbr, np.zeros((1, 1, d)), layer_table(offsets, d)
-    shift = np.zeros((m**d, 3**d, d))
-    shift[ids(coords)] = L * ((around >= m).astype(float) - (around < 0).astype(float))
-    return nbr, shift, layer_table(offsets, d)
+    return nbr, np.zeros((1, 1, d)), layer_table(offsets, d)
 
 
 def layer_table(offsets, d):
@@ -204,32 +201,47 @@ def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer):
     return _solve_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer)
 
 
-@event_kernel()
-def _scan_cell(F, I, c, n, sh, xi, vi, ri, t, best, tracer, d):
-    """The same in any d."""
+@event_kernel(inline="always")
+def _approach3(F, c, s, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t):
+    """_approach in d = 3 (slot fields: position, velocity, update time, radius, particle)."""
+    age = t - F[c, 6, s]
+    dx = F[c, 0, s] + F[c, 3, s] * age + shx - xi
+    dy = F[c, 1, s] + F[c, 4, s] * age + shy - yi
+    dz = F[c, 2, s] + F[c, 5, s] * age + shz - zi
+    dvx = F[c, 3, s] - vxi
+    dvy = F[c, 4, s] - vyi
+    dvz = F[c, 5, s] - vzi
+    b = dx * dvx + dy * dvy + dz * dvz
+    sig = F[c, 7, s] + ri
+    gap = dx * dx + dy * dy + dz * dz - sig * sig
+    return b, gap, b * b - (dvx * dvx + dvy * dvy + dvz * dvz) * gap
+
+
+@event_kernel(inline="always")
+def _solve_cell3(F, I, c, n, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, tracer):
     hit = -1
     for s in range(n):
-        age = t - F[c, 2 * d, s]
-        b, r2, v2 = 0.0, 0.0, 0.0
-        for k in range(d):
-            dx = F[c, k, s] + F[c, d + k, s] * age + sh[k] - xi[k]
-            dv = F[c, d + k, s] - vi[k]
-            b += dx * dv
-            r2 += dx * dx
-            v2 += dv * dv
-        if b >= 0.0:
-            continue
-        if tracer and I[int(F[c, 2 * d + 2, s]), TRACER]:
-            continue
-        sig = F[c, 2 * d + 1, s] + ri
-        gap = r2 - sig * sig
-        disc = b * b - v2 * gap
-        if disc <= 0.0:
-            continue
-        dt = max(gap / (math.sqrt(disc) - b), 0.0)
-        if dt < best:
-            best, hit = dt, s
+        b, gap, disc = _approach3(F, c, s, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t)
+        if b < 0.0 and disc > 0.0:
+            dt = max(gap / (math.sqrt(disc) - b), 0.0)
+            if dt < best:
+                if tracer and I[int(F[c, 8, s]), TRACER]:
+                    continue
+                best, hit = dt, np.int64(s)
     return best, hit
+
+
+@event_kernel(inline="always")
+def _scan_cell3(F, I, c, n, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, tracer):
+    """_scan_cell2 in d = 3: a branch-free counting pass over the padded slots, then the solve."""
+    c, n = np.uint64(c), np.uint64(padded(n))
+    kept = 0
+    for s in range(n):
+        b, gap, disc = _approach3(F, c, s, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t)
+        kept += 1 if (b < 0.0) & (disc > 0.0) else 0
+    if kept == 0:
+        return best, -1
+    return _solve_cell3(F, I, c, n, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, tracer)
 
 
 @event_kernel(inline="always")
@@ -244,7 +256,7 @@ def periodic(c, m, L):
 
 
 @event_kernel()
-def scan(P, I, F, count, nbr, shift, layer, c0, code, i, t, L, d):
+def scan(P, I, F, count, nbr, shift, layer, c0, code, i, t, L, d, m):
     """(absolute time, partner) of i's earliest collision with the particles of the cells around
     cell c0: all of them if code < 0, else the layer that a crossing of that code made adjacent.
     (Whole tables and indices are passed, not rows: a row would be a new array view per call.)"""
@@ -252,11 +264,9 @@ def scan(P, I, F, count, nbr, shift, layer, c0, code, i, t, L, d):
     age = t - P[i, TU]
     ri = 0.5 * P[i, DIAM]
     best, partner = INF, -1
-    cells = nbr.shape[1] if code < 0 else layer.shape[1]
     if d == 2:
         xi, yi = P[i, X] + P[i, V] * age, P[i, X + 1] + P[i, V + 1] * age
         vxi, vyi = P[i, V], P[i, V + 1]
-        m = int(math.sqrt(count.shape[0]) + 0.5)
         cx, cy = I[i, CELL], I[i, CELL + 1]
         # the 3 × 3 cells around (all), or the row or column of 3 that a crossing made adjacent
         x0, x1, y0, y1 = -1, 1, -1, 1
@@ -277,15 +287,33 @@ def scan(P, I, F, count, nbr, shift, layer, c0, code, i, t, L, d):
                 if s >= 0:
                     partner = int(F[c, 6, s])
         return t + best, partner
-    xi = (P[i, X] + P[i, V] * age, P[i, X + 1] + P[i, V + 1] * age, P[i, X + 2] + P[i, V + 2] * age)
-    vi = (P[i, V], P[i, V + 1], P[i, V + 2])
-    for a in range(cells):
-        e = a if code < 0 else layer[code, a]
-        c = nbr[c0, e]
-        sh = (shift[c0, e, 0], shift[c0, e, 1], shift[c0, e, 2])
-        best, s = _scan_cell(F, I, c, count[c], sh, xi, vi, ri, t, best, tracer, d)
-        if s >= 0:
-            partner = int(F[c, 2 * d + 2, s])
+    xi, yi, zi = P[i, X] + P[i, V] * age, P[i, X + 1] + P[i, V + 1] * age, P[i, X + 2] + P[i, V + 2] * age
+    vxi, vyi, vzi = P[i, V], P[i, V + 1], P[i, V + 2]
+    cx, cy, cz = I[i, CELL], I[i, CELL + 1], I[i, CELL + 2]
+    x0, x1, y0, y1, z0, z1 = -1, 1, -1, 1, -1, 1
+    if code == 0:
+        x1 = -1
+    elif code == 1:
+        x0 = 1
+    elif code == 2:
+        y1 = -1
+    elif code == 3:
+        y0 = 1
+    elif code == 4:
+        z1 = -1
+    elif code == 5:
+        z0 = 1
+    for ox in range(x0, x1 + 1):                  # the order of nbr's rows: x slowest, z fastest
+        nx, shx = periodic(cx + ox, m, L)
+        for oy in range(y0, y1 + 1):
+            ny, shy = periodic(cy + oy, m, L)
+            for oz in range(z0, z1 + 1):
+                nz, shz = periodic(cz + oz, m, L)
+                c = nx + m * (ny + m * nz)
+                best, s = _scan_cell3(F, I, c, count[c], shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best,
+                                      tracer)
+                if s >= 0:
+                    partner = int(F[c, 8, s])
     return t + best, partner
 
 

@@ -102,7 +102,7 @@ def predict(P, Q, I, F, count, nbr, shift, layer, i, t, prm, ip):
     """Recompute all of i's events from time t; returns its new calendar key (the caller
     puts it in the calendar)."""
     c = cell_id(I, i, ip[I_M])
-    best, partner = cells.scan(P, I, F, count, nbr, shift, layer, c, -1, i, t, prm[P_L], ip[I_D])
+    best, partner = cells.scan(P, I, F, count, nbr, shift, layer, c, -1, i, t, prm[P_L], ip[I_D], ip[I_M])
     Q[i, CT] = best
     I[i, CJ] = partner
     I[i, CC] = I[partner, CNT] if partner >= 0 else 0
@@ -182,7 +182,7 @@ def _cross(P, Q, I, F, count, nbr, shift, layer, i, t, prm, ip):
         I[i, IMG + k] += 1 if image > 0.0 else -1
     cells.append(P, I, F, count, i, d, m)
     c = cell_id(I, i, m)
-    best, partner = cells.scan(P, I, F, count, nbr, shift, layer, c, code, i, t, prm[P_L], d)
+    best, partner = cells.scan(P, I, F, count, nbr, shift, layer, c, code, i, t, prm[P_L], d, m)
     if best < Q[i, CT]:
         Q[i, CT] = best
         I[i, CJ] = partner
