@@ -1,5 +1,15 @@
 """The cell grid of the event-driven engine: particles stored by cell in fixed-capacity slots
-(layout.py), and the pair scans over them.
+(d = 2) or in linked lists over the particle table (d = 3; layout.py), and the pair scans over
+them. The scans work out the 3^d cells around and each one's periodic image from the cell's
+coordinates (periodic()), so no per-cell neighbour table is kept.
+
+In d = 3, N = 4000 (scripts/bench_edmd.py --against-c), a gas runs at 0.2–1 particle a cell:
+a slot block (9 fields × 4 padded slots, 288 bytes) is mostly padding, and the slots and the
+neighbour tables (3.5 + 4.3 MB at 0.2 a cell) did not fit the 1 MB cache. The lists read a
+particle's 64-byte row of P, which a pair test needs anyway: 2.4×10⁵ → 5.2×10⁵ collisions/s at
+φ = 0.1 (0.2 a cell, one core; 3.9×10⁵ with the slots scanned as in 2D, without the tables),
+5880 → 215 bytes a particle. A scan_pair for 3D (the union of both partners' cells, each list
+read once) was 4 % slower there and is not kept.
 
 A cell's slots hold copies of what a pair test reads, field by field, so a scan is a loop over
 contiguous floats without a branch per pair: the periodic image is one shift per neighbouring
@@ -26,7 +36,7 @@ import numpy as np
 
 from ..dsmc.rng import seed_stream, uniform
 from .jit import event_kernel
-from .layout import CELL, DIAM, IMG, SLOT, TRACER, TU, V, X, slot_fields
+from .layout import CELL, DIAM, IMG, NEXT, PREV, SLOT, TRACER, TU, V, X, slot_fields
 
 INF = np.inf
 #: a scan reads a cell's slots in multiples of PAD (the empty ones hold a NaN position): the
@@ -34,25 +44,6 @@ INF = np.inf
 #: disks run one vector iteration instead of the scalar remainder (1.16–1.56× collisions/s, 3
 #: alternating runs at φ = 0.1, 0.01, 0.00104; 8 was slower than 4 at φ = 0.1)
 PAD = 4
-
-
-def neighbour_tables(m, d, L):
-    """nbr (cells × 3^d): the cells around each cell (the random insertion reads it; the scans work
-    out their neighbours and images themselves); shift: an empty placeholder (the per-neighbour
-    images a 3D table held, 648 bytes a cell, are worked out by periodic() now); layer
-    (2d × 3^(d−1)): for a crossing of code 2·dim + up, the entries of the new cell's nbr row not
-    adjacent before."""
-    offsets = np.array(np.meshgrid(*[[-1, 0, 1]] * d, indexing="ij")).reshape(d, -1).T     # (3^d, d)
-    coords = np.array(np.meshgrid(*[np.arange(m)] * d, indexing="ij")).reshape(d, -1).T    # (cells, d)
-    ids = lambda c: sum(c[..., k] * m**k for k in range(d))                                # noqa: E731
-    around = coords[:, None, :] + offsets[None]
-    nbr = np.zeros((m**d, 3**d), np.int64)
-    nbr[ids(coords)] = ids(around % m)
-    return nbr, np.zeros((1, 1, d)), layer_table(offsets, d)
-
-
-def layer_table(offsets, d):
-    return np.array([np.flatnonzero(offsets[:, k] == (1 if up else -1)) for k in range(d) for up in (0, 1)])
 
 
 @event_kernel(inline="always")
@@ -64,8 +55,11 @@ def padded(n):
 def new_cells(cells, d, capacity):
     """Empty slots (F, count), the capacity rounded up to a multiple of PAD. A slot past a cell's
     count holds a NaN position (fill, remove), so a scan can read a cell's first count[c] slots
-    rounded up to PAD: a NaN fails every test."""
+    rounded up to PAD: a NaN fails every test. In d = 3: one placeholder block and the lists'
+    heads (count[c] = −1: empty; layout.py)."""
     capacity = padded(capacity)
+    if d == 3:
+        return np.full((1, slot_fields(d), capacity), np.nan), np.full(cells, -1, np.int64)
     return np.full((cells, slot_fields(d), capacity), np.nan), np.zeros(cells, np.int64)
 
 
@@ -97,7 +91,9 @@ def wrap(P, I, i, L, w, m, d):
 
 @event_kernel(inline="always")
 def sync(P, I, F, i, d, m):
-    """Copy particle i's state into its slot."""
+    """Copy particle i's state into its slot (d = 3: nothing, P is what the lists point at)."""
+    if d == 3:
+        return
     c, s = cell_id(I, i, m), I[i, SLOT]
     for k in range(d):
         F[c, k, s] = P[i, X + k]
@@ -109,8 +105,16 @@ def sync(P, I, F, i, d, m):
 
 @event_kernel()
 def append(P, I, F, count, i, d, m):
-    """Put particle i into the last slot of its cell (the caller checked the room)."""
+    """Put particle i into the last slot of its cell (the caller checked the room); d = 3: at
+    the head of its cell's list."""
     c = cell_id(I, i, m)
+    if d == 3:
+        first = count[c]
+        I[i, NEXT], I[i, PREV] = first, -1
+        if first >= 0:
+            I[first, PREV] = i
+        count[c] = i
+        return
     I[i, SLOT] = count[c]
     count[c] += 1
     sync(P, I, F, i, d, m)
@@ -118,7 +122,18 @@ def append(P, I, F, count, i, d, m):
 
 @event_kernel()
 def remove(I, F, count, i, m, d):
-    """Take particle i out of its cell: the cell's last particle moves into its slot."""
+    """Take particle i out of its cell: the cell's last particle moves into its slot (d = 3:
+    unlinked from its list)."""
+    if d == 3:
+        after, before = I[i, NEXT], I[i, PREV]
+        if before >= 0:
+            I[before, NEXT] = after
+        else:
+            count[cell_id(I, i, m)] = after
+        if after >= 0:
+            I[after, PREV] = before
+        I[i, NEXT] = I[i, PREV] = -1
+        return
     c, s = cell_id(I, i, m), I[i, SLOT]
     last = count[c] - 1
     if s != last:
@@ -135,6 +150,12 @@ def fill(P, I, F, count, L, w, m, d):
     """Every particle into the cell of its position, in particle order. Returns 0, or the
     occupancy of the fullest cell if that is more than the slots hold (nothing filled)."""
     n = P.shape[0]
+    if d == 3:
+        count[:] = -1
+        for i in range(n):
+            wrap(P, I, i, L, w, m, d)
+            append(P, I, F, count, i, d, m)
+        return 0
     count[:] = 0
     for i in range(n):
         wrap(P, I, i, L, w, m, d)
@@ -202,49 +223,6 @@ def _scan_cell2(F, I, c, n, shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer):
 
 
 @event_kernel(inline="always")
-def _approach3(F, c, s, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t):
-    """_approach in d = 3 (slot fields: position, velocity, update time, radius, particle)."""
-    age = t - F[c, 6, s]
-    dx = F[c, 0, s] + F[c, 3, s] * age + shx - xi
-    dy = F[c, 1, s] + F[c, 4, s] * age + shy - yi
-    dz = F[c, 2, s] + F[c, 5, s] * age + shz - zi
-    dvx = F[c, 3, s] - vxi
-    dvy = F[c, 4, s] - vyi
-    dvz = F[c, 5, s] - vzi
-    b = dx * dvx + dy * dvy + dz * dvz
-    sig = F[c, 7, s] + ri
-    gap = dx * dx + dy * dy + dz * dz - sig * sig
-    return b, gap, b * b - (dvx * dvx + dvy * dvy + dvz * dvz) * gap
-
-
-@event_kernel(inline="always")
-def _solve_cell3(F, I, c, n, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, tracer):
-    hit = -1
-    for s in range(n):
-        b, gap, disc = _approach3(F, c, s, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t)
-        if b < 0.0 and disc > 0.0:
-            dt = max(gap / (math.sqrt(disc) - b), 0.0)
-            if dt < best:
-                if tracer and I[int(F[c, 8, s]), TRACER]:
-                    continue
-                best, hit = dt, np.int64(s)
-    return best, hit
-
-
-@event_kernel(inline="always")
-def _scan_cell3(F, I, c, n, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, tracer):
-    """_scan_cell2 in d = 3: a branch-free counting pass over the padded slots, then the solve."""
-    c, n = np.uint64(c), np.uint64(padded(n))
-    kept = 0
-    for s in range(n):
-        b, gap, disc = _approach3(F, c, s, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t)
-        kept += 1 if (b < 0.0) & (disc > 0.0) else 0
-    if kept == 0:
-        return best, -1
-    return _solve_cell3(F, I, c, n, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, tracer)
-
-
-@event_kernel(inline="always")
 def periodic(c, m, L):
     """Cell index c from −m to 2m − 1 along one side, wrapped into the grid, and the shift of its
     image (branches: an integer division would cost more than the scan of a dense cell)."""
@@ -256,7 +234,7 @@ def periodic(c, m, L):
 
 
 @event_kernel()
-def scan(P, I, F, count, nbr, shift, layer, c0, code, i, t, L, d, m):
+def scan(P, I, F, count, c0, code, i, t, L, d, m):
     """(absolute time, partner) of i's earliest collision with the particles of the cells around
     cell c0: all of them if code < 0, else the layer that a crossing of that code made adjacent.
     (Whole tables and indices are passed, not rows: a row would be a new array view per call.)"""
@@ -303,18 +281,49 @@ def scan(P, I, F, count, nbr, shift, layer, c0, code, i, t, L, d, m):
         z1 = -1
     elif code == 5:
         z0 = 1
-    for ox in range(x0, x1 + 1):                  # the order of nbr's rows: x slowest, z fastest
+    for ox in range(x0, x1 + 1):
         nx, shx = periodic(cx + ox, m, L)
         for oy in range(y0, y1 + 1):
             ny, shy = periodic(cy + oy, m, L)
             for oz in range(z0, z1 + 1):
                 nz, shz = periodic(cz + oz, m, L)
-                c = nx + m * (ny + m * nz)
-                best, s = _scan_cell3(F, I, c, count[c], shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best,
-                                      tracer)
-                if s >= 0:
-                    partner = int(F[c, 8, s])
+                best, partner = _scan_list3(P, I, count[nx + m * (ny + m * nz)], shx, shy, shz, xi, yi, zi,
+                                            vxi, vyi, vzi, ri, t, best, partner, tracer)
     return t + best, partner
+
+
+@event_kernel(inline="always")
+def _test3(P, I, j, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, partner, tracer):
+    """One pair test in d = 3: particle j at the image (shx, shy, shz) against a particle at
+    (xi, yi, zi) with velocity (vxi, vyi, vzi) and radius ri at time t; (best, partner) updated
+    if they meet before best. A particle's own row has b = 0."""
+    age = t - P[j, TU]
+    dx = P[j, X] + P[j, V] * age + shx - xi
+    dy = P[j, X + 1] + P[j, V + 1] * age + shy - yi
+    dz = P[j, X + 2] + P[j, V + 2] * age + shz - zi
+    dvx = P[j, V] - vxi
+    dvy = P[j, V + 1] - vyi
+    dvz = P[j, V + 2] - vzi
+    b = dx * dvx + dy * dvy + dz * dvz
+    if b < 0.0:
+        sig = 0.5 * P[j, DIAM] + ri
+        gap = dx * dx + dy * dy + dz * dz - sig * sig
+        disc = b * b - (dvx * dvx + dvy * dvy + dvz * dvz) * gap
+        if disc > 0.0:
+            dt = max(gap / (math.sqrt(disc) - b), 0.0)          # touching: now
+            if dt < best and not (tracer and I[j, TRACER]):
+                return dt, np.int64(j)
+    return best, partner
+
+
+@event_kernel(inline="always")
+def _scan_list3(P, I, j, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, partner, tracer):
+    """The earliest contact (from t) with the particles of the list that starts at j, at the image
+    (shx, shy, shz), and its partner, if before `best` (d = 3)."""
+    while j >= 0:
+        best, partner = _test3(P, I, j, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, partner, tracer)
+        j = I[j, NEXT]
+    return best, partner
 
 
 @event_kernel(inline="always")
@@ -391,29 +400,34 @@ def scan_pair(P, I, F, count, i, j, t, L):
 # --- random insertion ----------------------------------------------------------------------
 
 @nb.njit(cache=True, error_model="numpy")
-def _fits(P, I, nxt, head, nbr, i, L, m, d):
-    """Whether particle i (at its position, cell set) overlaps no particle already placed."""
-    cells = nbr[cell_id(I, i, m)]
-    for a in range(cells.shape[0]):
-        j = head[cells[a]]
-        while j >= 0:
-            r2 = 0.0
-            for k in range(d):
-                dx = P[j, X + k] - P[i, X + k]
-                dx -= L * np.rint(dx / L)
-                r2 += dx * dx
-            if r2 < (0.5 * (P[i, DIAM] + P[j, DIAM])) ** 2:
-                return False
-            j = nxt[j]
+def _fits(P, I, nxt, head, i, L, m, d):
+    """Whether particle i (at its position, cell set) overlaps no particle already placed in the
+    3^d cells around its own (nearest images)."""
+    for ox in range(-1, 2):
+        nx = periodic(I[i, CELL] + ox, m, L)[0]
+        for oy in range(-1, 2):
+            ny = periodic(I[i, CELL + 1] + oy, m, L)[0]
+            for oz in range(-1 if d == 3 else 0, 2 if d == 3 else 1):
+                nz = periodic(I[i, CELL + 2] + oz, m, L)[0] if d == 3 else 0
+                j = head[nx + m * (ny + m * nz)]
+                while j >= 0:
+                    r2 = 0.0
+                    for k in range(d):
+                        dx = P[j, X + k] - P[i, X + k]
+                        dx -= L * np.rint(dx / L)
+                        r2 += dx * dx
+                    if r2 < (0.5 * (P[i, DIAM] + P[j, DIAM])) ** 2:
+                        return False
+                    j = nxt[j]
     return True
 
 
 @nb.njit(cache=True, error_model="numpy")
-def random_insert(P, I, nbr, seed, stream, L, w, m, d, tries):
+def random_insert(P, I, seed, stream, L, w, m, d, tries):
     """Random sequential insertion of every particle (diameters as set) without overlap;
     returns the number placed (fewer than N: the box is too full)."""
     n = P.shape[0]
-    head = np.full(nbr.shape[0], -1, np.int64)
+    head = np.full(m**d, -1, np.int64)
     nxt = np.full(n, -1, np.int64)
     rng = np.zeros(4, np.uint64)
     seed_stream(rng, seed, stream)
@@ -423,7 +437,7 @@ def random_insert(P, I, nbr, seed, stream, L, w, m, d, tries):
             for k in range(d):
                 P[i, X + k] = L * (1.0 - uniform(rng))
             wrap(P, I, i, L, w, m, d)
-            if _fits(P, I, nxt, head, nbr, i, L, m, d):
+            if _fits(P, I, nxt, head, i, L, m, d):
                 placed = True
                 break
         if not placed:

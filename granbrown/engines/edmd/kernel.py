@@ -15,7 +15,7 @@ invariant under it and is what the outputs are scheduled on.
 Each rescaling also sums the gas energy afresh and removes the total momentum's round-off: both
 would otherwise grow against the thermal scale as T_g(0)/T_g(t) (a factor 4 per rescaling).
 
-The state is the list S = [P, Q, I, heap, hk, where, F, count, nbr, shift, layer]:
+The state is the list S = [P, Q, I, heap, hk, where, F, count]:
 the particle tables (layout.py), the calendar (calendar.py) and the cells (cells.py), passed as
 *S; g holds the run's floating state, c its counters.
 """
@@ -46,12 +46,12 @@ N_I = 4
 # status of a run
 OK, COLLAPSE, BUDGET, AT_REST, FULL = 0, 1, 2, 3, 4
 #: where the slots of the cells are in S (they are replaced when a cell fills up)
-S_F, S_NBR = 6, 8
+S_F = 6
 
 INF = np.inf
 
 
-def new_tables(n, m, d, L, capacity):
+def new_tables(n, m, d, capacity):
     """The state of n unit gas particles on an m^d cell grid, empty calendar and cells of
     `capacity` slots."""
     P = np.zeros((n, NP))
@@ -62,10 +62,9 @@ def new_tables(n, m, d, L, capacity):
     Q[:, CT] = Q[:, XT] = INF
     I = np.zeros((n, NI), np.int32)
     I[:, SLOT] = I[:, CJ] = -1
-    nbr, shift, layer = cells.neighbour_tables(m, d, L)
-    F, count = cells.new_cells(nbr.shape[0], d, capacity)
+    F, count = cells.new_cells(m**d, d, capacity)
     heap, hk, where = np.arange(n), np.full(n, INF), np.arange(n)
-    return [P, Q, I, heap, hk, where, F, count, nbr, shift, layer]
+    return [P, Q, I, heap, hk, where, F, count]
 
 
 def room(S, capacity):
@@ -98,11 +97,11 @@ def cross_time(P, I, i, w, d):
 
 
 @event_kernel()
-def predict(P, Q, I, F, count, nbr, shift, layer, i, t, prm, ip):
+def predict(P, Q, I, F, count, i, t, prm, ip):
     """Recompute all of i's events from time t; returns its new calendar key (the caller
     puts it in the calendar)."""
     c = cell_id(I, i, ip[I_M])
-    best, partner = cells.scan(P, I, F, count, nbr, shift, layer, c, -1, i, t, prm[P_L], ip[I_D], ip[I_M])
+    best, partner = cells.scan(P, I, F, count, c, -1, i, t, prm[P_L], ip[I_D], ip[I_M])
     Q[i, CT] = best
     I[i, CJ] = partner
     I[i, CC] = I[partner, CNT] if partner >= 0 else 0
@@ -111,12 +110,12 @@ def predict(P, Q, I, F, count, nbr, shift, layer, i, t, prm, ip):
 
 
 @event_kernel()
-def predict_pair(P, Q, I, F, count, nbr, shift, layer, i, j, t, prm, ip):
+def predict_pair(P, Q, I, F, count, i, j, t, prm, ip):
     """predict for i and j just after their collision, their cells read in one sweep where the
     grid allows (cells.scan_pair); returns both calendar keys."""
     if ip[I_D] != 2 or ip[I_M] < 3:
-        return (predict(P, Q, I, F, count, nbr, shift, layer, i, t, prm, ip),
-                predict(P, Q, I, F, count, nbr, shift, layer, j, t, prm, ip))
+        return (predict(P, Q, I, F, count, i, t, prm, ip),
+                predict(P, Q, I, F, count, j, t, prm, ip))
     ti, pi, tj, pj = cells.scan_pair(P, I, F, count, i, j, t, prm[P_L])
     Q[i, CT], I[i, CJ] = ti, pi
     I[i, CC] = I[pi, CNT] if pi >= 0 else 0
@@ -128,7 +127,7 @@ def predict_pair(P, Q, I, F, count, nbr, shift, layer, i, j, t, prm, ip):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def schedule_all(P, Q, I, heap, hk, where, F, count, nbr, shift, layer, t, prm, ip):
+def schedule_all(P, Q, I, heap, hk, where, F, count, t, prm, ip):
     """Put every particle into the cell of its position, predict its events from time t and
     build the calendar. Returns 0, or the slots a cell needs if the cells are too small (then
     nothing is done: grow them with `room` and call again)."""
@@ -137,7 +136,7 @@ def schedule_all(P, Q, I, heap, hk, where, F, count, nbr, shift, layer, t, prm, 
         return need
     times = np.empty(P.shape[0])
     for i in range(P.shape[0]):
-        times[i] = predict(P, Q, I, F, count, nbr, shift, layer, i, t, prm, ip)
+        times[i] = predict(P, Q, I, F, count, i, t, prm, ip)
     calendar.build(heap, hk, where, times)
     return 0
 
@@ -168,7 +167,7 @@ def _destination(I, i, m):
 
 
 @event_kernel()
-def _cross(P, Q, I, F, count, nbr, shift, layer, i, t, prm, ip):
+def _cross(P, Q, I, F, count, i, t, prm, ip):
     """i reaches a cell boundary: move it to the next cell, keep its pending collision, and
     look for a partner in the newly adjacent layer only."""
     d, m = ip[I_D], ip[I_M]
@@ -182,7 +181,7 @@ def _cross(P, Q, I, F, count, nbr, shift, layer, i, t, prm, ip):
         I[i, IMG + k] += 1 if image > 0.0 else -1
     cells.append(P, I, F, count, i, d, m)
     c = cell_id(I, i, m)
-    best, partner = cells.scan(P, I, F, count, nbr, shift, layer, c, code, i, t, prm[P_L], d, m)
+    best, partner = cells.scan(P, I, F, count, c, code, i, t, prm[P_L], d, m)
     if best < Q[i, CT]:
         Q[i, CT] = best
         I[i, CJ] = partner
@@ -345,7 +344,7 @@ def _record(P, I, t, ids, out_x, out_v, out_u, out_flow, k, L, d):
 
 
 @event_kernel()
-def run(P, Q, I, heap, hk, where, F, count, nbr, shift, layer, g, c, prm, ip, clock_end, out_clock, ids,
+def run(P, Q, I, heap, hk, where, F, count, g, c, prm, ip, clock_end, out_clock, ids,
         out_x, out_v, out_u, out_flow, out_tg, hist_clock, hist_lnt):
     """Events until the collision clock reaches clock_end. Records the particles `ids` at the
     clocks out_clock (positions unwrapped, velocities, the resolved gas flow, T_g) and ln T_g
@@ -385,18 +384,18 @@ def run(P, Q, I, heap, hk, where, F, count, nbr, shift, layer, g, c, prm, ip, cl
             status = BUDGET
             break
         if Q[i, XT] <= Q[i, CT]:
-            if count[_destination(I, i, m)] == capacity:
+            if d == 2 and count[_destination(I, i, m)] == capacity:
                 c[C_EVENTS] -= 1
                 status = FULL
                 break
             calendar.set_key(heap, hk, where, i,
-                             _cross(P, Q, I, F, count, nbr, shift, layer, i, t, prm, ip))
+                             _cross(P, Q, I, F, count, i, t, prm, ip))
             c[C_CROSSINGS] += 1
             continue
         j = np.int64(I[i, CJ])
         if j < 0 or I[j, CNT] != I[i, CC]:
             c[C_STALE] += 1
-            calendar.set_key(heap, hk, where, i, predict(P, Q, I, F, count, nbr, shift, layer, i, t, prm, ip))
+            calendar.set_key(heap, hk, where, i, predict(P, Q, I, F, count, i, t, prm, ip))
             continue
         g[G_ENERGY] += _collide(P, Q, I, i, j, t, g, c, prm, ip)
         sync(P, I, F, i, d, m)
@@ -406,7 +405,7 @@ def run(P, Q, I, heap, hk, where, F, count, nbr, shift, layer, g, c, prm, ip, cl
             c[C_FAIL_I], c[C_FAIL_J] = i, j
             g[G_FAIL_CLOCK] = g[G_CLOCK]
             break
-        key_i, key_j = predict_pair(P, Q, I, F, count, nbr, shift, layer, i, j, t, prm, ip)
+        key_i, key_j = predict_pair(P, Q, I, F, count, i, j, t, prm, ip)
         calendar.set_key(heap, hk, where, i, key_i)
         calendar.set_key(heap, hk, where, j, key_j)
         if g[G_ENERGY] < 0.5 * prm[P_DOF] * prm[P_T_LOW]:          # T_g = 2E/dof below T_LOW

@@ -3,21 +3,29 @@
 Per particle (authoritative, row i is particle i):
 P (float64, N × 8): position at the last update, velocity, last update time, diameter.
 Q (float64, N × 4): mass, clock of the last collision, pending collision time, next crossing.
-I (int32, N × 13): periodic image, collision count, near-collapse run, cell, slot in the cell,
-pending partner and its count when predicted, crossing code, tracer flag (int32: 52 bytes a
-particle instead of 104; a particle's collision count would need 2³¹ collisions to overflow).
+I (int32, N × 14): periodic image, collision count, near-collapse run, cell, slot in the cell
+(d = 3: the next particle of the cell), pending partner and its count when predicted, crossing
+code, tracer flag, the previous particle of the cell (d = 3) (int32: 56 bytes a particle instead
+of 112; a particle's collision count would need 2³¹ collisions to overflow).
 
 Per cell (a copy of what a pair test reads, stored by cell so that scanning a cell is a loop
 over contiguous floats): F (float64, cells × fields × capacity) holds, for the count[c]
 particles of cell c, field by field, position, velocity, last update time, radius and particle
 number. A crossing moves a particle by swap-remove and append.
+
+In d = 3 the cells are doubly linked lists over the rows of P instead (count[c]: the first
+particle of cell c, −1 if empty; I[:, NEXT] and I[:, PREV]): at the occupancies a 3D gas runs
+(0.2–1 particle a cell) a slot block is mostly padding, and P's 64-byte rows are what a pair test
+reads anyway (cells.py).
 """
 X, V, TU, DIAM = 0, 3, 6, 7
 NP = 8
 MASS, LAST, CT, XT = 0, 1, 2, 3
 NQ = 4
-IMG, CNT, RAPID, CELL, SLOT, CJ, CC, XD, TRACER = 0, 3, 4, 5, 8, 9, 10, 11, 12
-NI = 13
+IMG, CNT, RAPID, CELL, SLOT, CJ, CC, XD, TRACER, PREV = 0, 3, 4, 5, 8, 9, 10, 11, 12, 13
+NI = 14
+#: in d = 3 a cell is a linked list over P (cells.py): SLOT holds the next particle of the cell
+NEXT = SLOT
 
 
 def slot_fields(d):

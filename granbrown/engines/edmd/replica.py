@@ -129,10 +129,10 @@ def new_gas(setup, seed):
     d, n = setup.dimension, setup.gas_particles
     L = box_length(n, setup.solid_fraction, d)
     m, w = cell_grid(setup, L)
-    S = K.new_tables(n, m, d, L, _slots(n / m**d))
+    S = K.new_tables(n, m, d, _slots(n / m**d))
     P, Q, I = S[0], S[1], S[2]
     prm, ip = _parameters(setup, L, w, m)
-    placed = cells.random_insert(P, I, S[K.S_NBR], seed, STREAM_POSITIONS, L, w, m, d, INSERT_TRIES)
+    placed = cells.random_insert(P, I, seed, STREAM_POSITIONS, L, w, m, d, INSERT_TRIES)
     if placed < n:
         raise SimulationError(f"random insertion placed only {placed} of {n} disks at solid fraction "
                               f"{setup.solid_fraction:g}; lower system.solid_fraction")
