@@ -75,25 +75,30 @@ def room(S, capacity):
 
 # --- predictions -------------------------------------------------------------------------
 
+@event_kernel(inline="always")
+def _crossing_along(P, I, i, k, w):
+    """(time from i's last update, code) of i's crossing of its cell's boundary along axis k
+    (inf if it does not move along k); without a branch on the direction of its velocity, which
+    is a coin toss per axis."""
+    vk = P[i, V + k]
+    up = vk > 0.0
+    edge = (I[i, CELL + k] + (1 if up else 0)) * w
+    dt = (edge - P[i, X + k]) / vk if vk != 0.0 else INF
+    return (0.0 if dt < 0.0 else dt), 2 * k + (1 if up else 0)
+
+
 @event_kernel()
 def cross_time(P, I, i, w, d):
     """(time, code) of i's next cell-boundary crossing; code = 2·dim + (1 if upward)."""
-    best, code = INF, -1
-    for k in range(d):
-        vk = P[i, V + k]
-        if vk > 0.0:
-            dt = ((I[i, CELL + k] + 1) * w - P[i, X + k]) / vk
-            up = 1
-        elif vk < 0.0:
-            dt = (I[i, CELL + k] * w - P[i, X + k]) / vk
-            up = 0
-        else:
-            continue
-        if dt < 0.0:
-            dt = 0.0
+    best, code = _crossing_along(P, I, i, 0, w)
+    dt, c = _crossing_along(P, I, i, 1, w)
+    if dt < best:
+        best, code = dt, c
+    if d == 3:
+        dt, c = _crossing_along(P, I, i, 2, w)
         if dt < best:
-            best, code = dt, 2 * k + up
-    return P[i, TU] + best, code
+            best, code = dt, c
+    return P[i, TU] + best, (code if best < INF else -1)
 
 
 @event_kernel()
