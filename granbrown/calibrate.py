@@ -23,6 +23,8 @@ from .api import run_quietly
 EDMD_PHI = (0.001, 0.01, 0.1)
 EDMD_CELLS = (2.0, 8.0, 16.0)
 EDMD_N, EDMD_LARGE_N = 3025, 30250
+#: the 3D rows: N = 3025 spheres at these solid fractions, each at its automatic cell size
+EDMD_3D_PHI = (0.001, 0.01, 0.1, 0.3)
 #: md calibration: solid fractions of a 3025-disk LAMMPS gas
 MD_PHI = (0.001, 0.05)
 
@@ -54,6 +56,13 @@ def _edmd(quick, say):
     large = throughput(EDMD_LARGE_N, 0.01, 3 * collisions, 8.0)["collisions_per_s"]
     beta = math.log(small / large) / math.log(EDMD_LARGE_N / EDMD_N)
     say(f"  edmd N = {EDMD_LARGE_N}, phi = 0.01: {large:.3g} collisions/s (cost per collision ~ N^{beta:.2f})")
+    from .engines.edmd.engine import cells_for
+    for phi in EDMD_3D_PHI:
+        cells = cells_for({"cell_particles": "auto"}, phi, 3)
+        r = throughput(EDMD_N, phi, collisions, cells, d=3)
+        grid.append({"dimension": 3, "phi": phi, "N": EDMD_N, "cell_particles": cells,
+                     "collisions_per_s": r["collisions_per_s"]})
+        say(f"  edmd 3D N = {EDMD_N}, phi = {phi:g}, {cells:g} per cell: {r['collisions_per_s']:.3g} collisions/s")
     return {"grid": grid, "reference_N": EDMD_N, "size_exponent": beta}
 
 

@@ -55,14 +55,18 @@ def _in_log_phi(rows, phi, key):
 
 
 def _edmd_rate(table, d, phi, n, cells):
-    """In log φ at the nearest calibrated cell size, then scaled by (N/3025)^−β with β from
+    """In log φ at the nearest calibrated cell size (3D: the rows at the automatic cell size of
+    each φ), then scaled by (N/3025)^−β with β from
     the larger-N entry (the cache cost of a bigger gas). Not extrapolated below the calibrated N:
     a small box's cost is its cell crossings (at least 3 cells per side, each wide against the
     free path), not its cache, and measured at φ = 0.00104 it stays at the N = 3025 rate
     (1.9–2.7×10⁵/s at N = 60–400 against 2.5×10⁵; (N/3025)^−β would say 1.05×10⁶ at N = 60)."""
     rows = [r for r in table["grid"] if r["dimension"] == d] or table["grid"]
-    near = min({r["cell_particles"] for r in rows}, key=lambda c: abs(math.log(c / cells)))
-    value = _in_log_phi([r for r in rows if r["cell_particles"] == near], phi, "collisions_per_s")
+    if d == 3 and rows[0]["dimension"] == 3:     # 3D rows: one per φ, each at its automatic cell size
+        value = _in_log_phi(rows, phi, "collisions_per_s")
+    else:
+        near = min({r["cell_particles"] for r in rows}, key=lambda c: abs(math.log(c / cells)))
+        value = _in_log_phi([r for r in rows if r["cell_particles"] == near], phi, "collisions_per_s")
     return value * (max(n, table["reference_N"]) / table["reference_N"]) ** (-table["size_exponent"])
 
 

@@ -248,7 +248,7 @@ def against_c(checkout, args):
 
 def auto_cells_3d(phi):
     from granbrown.engines.edmd.engine import cells_for
-    return cells_for({"cell_particles": "auto"}, phi)
+    return cells_for({"cell_particles": "auto"}, phi, 3)
 
 
 def _print_c_rows(phi, runs):

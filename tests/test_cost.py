@@ -154,3 +154,20 @@ def test_target_error_picks_the_replicas_of_the_gas_engines(scene_name):
     needed = error_model.trajectories_for_target(scene, p, "temperature_ratio_plateau", 0.01)
     assert scene.options["replicas"] == max(2, math.ceil(needed / scene.options["tracers"]))
     assert "run.target_error" in scene.source
+
+
+def test_a_3d_edmd_point_is_projected_with_the_3d_rates_at_its_own_cell_size():
+    """The shipped defaults hold 3D rows (one per φ, each at the automatic 3D cell size): a 3D
+    point reads those, not the disks' rows, and its automatic cells are the 3D table's."""
+    from granbrown.engines.edmd.engine import FASTEST_CELLS, cells_for
+    table = calibration.shipped()
+    rows3 = [r for r in table["edmd"]["grid"] if r["dimension"] == 3]
+    assert {r["phi"] for r in rows3} == {phi for phi, _ in FASTEST_CELLS[3]}
+    for r in rows3:
+        assert cells_for({"cell_particles": "auto"}, r["phi"], 3) == r["cell_particles"]
+        value, _ = calibration.rate(("edmd", 3, r["phi"], 3025, r["cell_particles"]), table)
+        assert value == pytest.approx(r["collisions_per_s"], rel=1e-12)
+    disks = calibration.rate(("edmd", 2, 0.1, 3025, 2.0), table)[0]
+    spheres = calibration.rate(("edmd", 3, 0.1, 3025, 0.2), table)[0]
+    assert disks != spheres
+    assert cells_for({"cell_particles": "auto"}, 0.1, 2) == 2.0

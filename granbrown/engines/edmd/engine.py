@@ -30,11 +30,16 @@ from .replica import EDMDSetup, run_replica
 
 #: a replica's event budget per expected collision of each disk (a run needs about 3-15)
 EVENTS_PER_COLLISION_BUDGET = 100
-#: (solid fraction, gas particles per cell) that made the fewest seconds per collision in
-#: `scripts/bench_edmd.py --breakdown` (N = 3025, one core): a dilute gas crosses many cells per
-#: collision, so its best cells are large now that a pair test costs about 1.7 ns and a crossing
-#: or stale event about 320 ns (the breakdown's fit); a dense one collides before it crosses
-FASTEST_CELLS = ((0.001, 16.0), (0.01, 8.0), (0.1, 2.0))
+#: (solid fraction, gas particles per cell) that made the fewest seconds per collision, per
+#: dimension. d = 2: `scripts/bench_edmd.py --breakdown` (N = 3025, one core): a dilute gas crosses
+#: many cells per collision, so its best cells are large now that a pair test costs about 1.7 ns
+#: and a crossing or stale event about 320 ns (the breakdown's fit); a dense one collides before it
+#: crosses. d = 3 (N = 4000, elastic, one core; cells as lists): the smallest cells allowed (one
+#: contact distance) at φ = 0.1 and 0.3 (0.19 and 0.57 a cell: 5.5×10⁵ and 5.6×10⁵/s; 0.3 a cell at
+#: φ = 0.1: 5.2×10⁵, 2 a cell at φ = 0.3: 2.8×10⁵); 0.2–0.5 a cell at φ = 0.01 (1.8×10⁵/s; 0.02 a
+#: cell: 1.1×10⁵); 0.3–1 at φ = 0.001 (4.7×10⁴/s).
+FASTEST_CELLS = {2: ((0.001, 16.0), (0.01, 8.0), (0.1, 2.0)),
+                 3: ((0.001, 0.4), (0.01, 0.3), (0.1, 0.2), (0.3, 0.5))}
 
 
 def _auto_or_positive(name, value):
@@ -46,11 +51,11 @@ def _auto_or_positive(name, value):
         raise ParameterError(name, "'auto' or a number > 0", value) from None
 
 
-def cells_for(options, solid_fraction):
+def cells_for(options, solid_fraction, dimension=2):
     """The cell size in gas particles per cell: the scene's, or by density for "auto"."""
     if options["cell_particles"] != "auto":
         return options["cell_particles"]
-    phis, cells = zip(*FASTEST_CELLS)
+    phis, cells = zip(*FASTEST_CELLS[dimension])
     k = np.exp(np.interp(math.log(solid_fraction), np.log(phis), np.log(cells)))
     return float(round(k, 1))
 
@@ -161,10 +166,10 @@ class EDMDEngine(Engine):
                                  "zero), cooled first by |p|^2/2M_gas so that T_g(0) is the temperature their "
                                  f"T(0) = {ratio:g} T_g(0) was drawn at: on average "
                                  f"{100 * recoil_share(p, o, ratio):.2g} % of its kinetic energy becomes that recoil")
-        cells = cells_for(o, p.solid_fraction)
+        cells = cells_for(o, p.solid_fraction, p.dimension)
         pp.on("cell_grid", f"about {cells:g} gas particles per cell"
                            + (f" (auto: the fastest measured size at phi = {p.solid_fraction:g}, interpolated in "
-                              "log phi between " + ", ".join(f"{k:g} at {f:g}" for f, k in FASTEST_CELLS)
+                              "log phi between " + ", ".join(f"{k:g} at {f:g}" for f, k in FASTEST_CELLS[p.dimension])
                               + "; fewer cell crossings per collision against more pair tests per prediction)"
                               if o["cell_particles"] == "auto" else ""))
         noise = local_flow_noise(p, o)
@@ -198,7 +203,7 @@ class EDMDEngine(Engine):
             0.5 * (1 + p.size_ratio)) ** (p.dimension - 1) * np.sqrt((1 + p.mass_ratio * su.initial_ratio) / 2)
         return Work(amount=gas + tracer, unit="collisions", units=o["replicas"], trajectories_per_unit=o["tracers"],
                     parallel=replicas_at_once(o["workers"]),
-                    rate_key=("edmd", p.dimension, p.solid_fraction, o["gas_particles"], cells_for(o, p.solid_fraction)))
+                    rate_key=("edmd", p.dimension, p.solid_fraction, o["gas_particles"], cells_for(o, p.solid_fraction, p.dimension)))
 
     # --- one point ---------------------------------------------------------------------
 
@@ -223,7 +228,7 @@ class EDMDEngine(Engine):
             alpha_g=p.alpha_g, collision_frequency=nu, hcs_clock=o["hcs_collisions"] / nu,
             production_clock=production, out_clock=tuple(clocks.tolist()),
             initial_ratio=run["initial_temperature_ratio"], collapse_time=o["collapse_time"],
-            cell_particles=cells_for(o, p.solid_fraction),
+            cell_particles=cells_for(o, p.solid_fraction, p.dimension),
             max_events=int(o["max_events_per_collision"] * max(per_particle, 1.0) * o["gas_particles"]))
 
     @classmethod
