@@ -447,6 +447,11 @@ def write_page(out, rows, bl, cases_meta, command):
               "and the row *md at the paper's point* is the cost model's projection (`granbrown show`) for fig7-md-paper "
               "(α = 0.9) at the target, statistics only: its soft-contact bias there is measured by "
               "`scripts/fidelity_bias_md.py`, not here.", ""]
+    small = out / "finite_gas.csv"          # the finite-gas study's runs, if they are beside this page
+    small_rows = None
+    if small.is_file():
+        from .finite_gas import cost_section, guide_entry, read_rows as finite_rows
+        small_rows = finite_rows(small)
     for q, name in (("T", "T∞/T_g"), ("D", "D*")):
         lines += [f"**{name}**", "", "| target | engine | cheapest setting | projected wall | bias below |",
                   "|---|---|---|---|---|"]
@@ -459,6 +464,11 @@ def write_page(out, rows, bl, cases_meta, command):
                                 f"{100 * theory_bias:.2g} ± {100 * ref_rel:.2g} % from the reference", 1e-3,
                                 theory_bias + 2 * ref_rel))
             entries += guide(rows, q, t)
+            small_gas = guide_entry(small_rows, q, t) if small_rows and q == "T" else None
+            if small_gas is not None:           # finite_gas.md: a small gas, its finite-gas theory applied
+                entries.append(("edmd, small gas", f"N = {small_gas['N']}, one tracer, finite-gas theory "
+                                f"(finite_gas.md): R={small_gas['replicas']}", small_gas["wall_s"],
+                                small_gas["checked"]))
             entries.append(("md at the paper's point", "cost model: fig7-md-paper, α = 0.9 (`granbrown show`)",
                             md_paper_projection(q, t), math.nan))
             fastest = min((e for e in entries if math.isfinite(e[2]) and not e[0].startswith("md at")
@@ -469,10 +479,8 @@ def write_page(out, rows, bl, cases_meta, command):
                 lines.append(f"| {100 * t:g} % | {bold}{engine}{bold} | {setting} | {bold}{duration(cost)}{bold} | "
                              + (f"{100 * check:.2g} %" if math.isfinite(check) else "—") + " |")
         lines.append("")
-    small = out / "finite_gas.csv"          # the finite-gas study's runs, if they are beside this page
-    if small.is_file():
-        from .finite_gas import cost_section, read_rows as finite_rows
-        lines += cost_section(finite_rows(small))
+    if small_rows:
+        lines += cost_section(small_rows)
     lines += ["Data: [accuracy_cost.csv](accuracy_cost.csv)."]
     (out / "accuracy_cost.md").write_text("\n".join([lines[0], "", made_from(out), *lines[1:]]) + "\n")
 

@@ -197,6 +197,64 @@ def cost_section(rows, heading="##"):
     return lines + [""]
 
 
+#: the guide's targets (relative standard error of T∞/T_g and of MSD(t* = 10))
+GUIDE_TARGETS = (0.03, 0.01, 0.003)
+
+
+def guide_entry(rows, q, target, alpha=0.9):
+    """The guide's entry for exact small gases with the finite-gas theory applied, quantity q ("T"
+    or "msd") at a relative target: the cheapest one-tracer gas with no bias resolved against its
+    theory (|σ| ≤ 2) whose check (2σ of its own comparison) is below the target, else the
+    best-checked one. A dict (N, s, replicas, wall_s on 2 cores at the cost model's rate, scaled by
+    statistics alone: replicas × (error/target)², checked, certified), or None."""
+    phi = 1.0383e-3
+    cells = cells_for({"cell_particles": "auto"}, phi)
+    found = []
+    for r in rows:
+        if r["K"] != 1 or r["alpha"] != alpha or abs(r[f"{q}_theory_sigma"]) > 2:
+            continue
+        rel = r[f"{q}_stderr"] / r[q]
+        replicas = math.ceil(r["replicas"] * (rel / target) ** 2)
+        wall = replicas * r["collisions_per_replica"] / rate(("edmd", 2, phi, r["N"], cells))[0] / 2
+        found.append({"N": r["N"], "s": r["s"], "replicas": replicas, "wall_s": wall, "checked": 2 * rel})
+    if not found:
+        return None
+    certified = [f for f in found if f["checked"] <= target]
+    if certified:
+        return min(certified, key=lambda f: f["wall_s"]) | {"certified": True}
+    return min(found, key=lambda f: f["checked"]) | {"certified": False}
+
+
+def guide_rows(rows, alpha=0.9):
+    out = []
+    for q, name in (("T", "T∞/T_g"), ("msd", "MSD(t* = 10)")):
+        for target in GUIDE_TARGETS:
+            entry = guide_entry(rows, q, target, alpha)
+            if entry is not None:
+                out.append(entry | {"quantity": name, "target": target})
+    return out
+
+
+def guide_section(rows):
+    table = guide_rows(rows)
+    if not table:
+        return []
+    lines = ["## The guide's row: exact small gases with the finite-gas theory", "",
+             "For [accuracy_cost.md](accuracy_cost.md)'s guide: per target, the cheapest one-tracer gas (α = 0.9) "
+             "whose comparison with its finite-gas theory resolves no bias (|σ| ≤ 2), in bold where that check "
+             "(2σ of the comparison) is below the target, else the best-checked one; replicas scaled by statistics "
+             "alone, wall on 2 cores at the cost model's rate. *Checked to* is how closely the theory is known to "
+             "hold at that N, measured.", "",
+             "| quantity | target | engine | setting | replicas | projected wall (2 cores) | checked to |",
+             "|---|---|---|---|---|---|---|"]
+    for r in table:
+        wall = duration(r["wall_s"])
+        lines.append(f"| {r['quantity']} | {100 * r['target']:g} % | edmd + finite-gas theory | N = {r['N']} "
+                     f"(s = {r['s']:.3f}), one tracer | {r['replicas']} | {f'**{wall}**' if r['certified'] else wall} | "
+                     f"{100 * r['checked']:.1f} % |")
+    return lines + [""]
+
+
 def figure(rows, path):
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
     s = np.geomspace(min(r["s"] for r in rows) / 1.5, 0.6, 200)
@@ -283,6 +341,7 @@ def run(args):
                    "0.5 %, which these runs do not reach)." if holds else
                    "No point agrees to 1 % within 2σ at these errors."),
               "", many_tracers_note(), "", "![finite gases](finite_gas.png)", "", *cost_section(rows),
+              *guide_section(rows),
               "Data: [finite_gas.csv](finite_gas.csv)."]
     write_page(out / "finite_gas.md", lines)
     print("\n".join(lines))
