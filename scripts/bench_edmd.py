@@ -31,6 +31,12 @@ events, pair tests per collision and ns per event of both, so the factor is loca
     python scripts/bench_edmd.py [--collisions 1000000] [--skip-large]
     python scripts/bench_edmd.py --against 8912757 [--rounds 3] [--breakdown]
     python scripts/bench_edmd.py --against-c ~/EDMD [--collisions 1500000] [--rounds 3] [--n 4000]
+    python scripts/bench_edmd.py --against-c ~/EDMD --profile [--phis 0.1]
+
+--profile (with --against-c; needs `perf`): where the time goes in both codes at each φ, by
+function, from `perf record` of one run each: the C code built with -g, and edmd compiled
+afresh (a scratch numba cache) so that the functions numba links into the event loop can be
+named (perf cannot name JIT code; the script maps the sampled addresses to them itself).
 """
 import argparse
 import json
@@ -99,9 +105,12 @@ def main():
     ap.add_argument("--against-c", metavar="DIR", help="a checkout of github.com/FSmallenburg/EDMD: 3D side by side")
     ap.add_argument("--n", type=int, default=4000, help="particles in the side-by-side (default 4000, an FCC number)")
     ap.add_argument("--phis", type=float, nargs="+", default=[0.01, 0.1, 0.3], help="3D packing fractions")
+    ap.add_argument("--profile", action="store_true", help="with --against-c: perf profiles of both codes")
     ap.add_argument("--edmd-cells", type=float, nargs="*", default=[],
                     help="edmd cell sizes (particles per cell) to try per φ (default: the engine's auto)")
     args = ap.parse_args()
+    if args.against_c and args.profile:
+        return profiles(Path(args.against_c).expanduser(), args)
     if args.against_c:
         return against_c(Path(args.against_c).expanduser(), args)
     old = worktree(args.against) if args.against else None
@@ -268,6 +277,102 @@ def _print_c_rows(phi, runs):
         each = ", ".join(f"{x['collisions_per_s']:.3g}" for x in rs)
         print(f"  {name:14s} {rate:10.3g} ({each}){'':>4s} "
               f"{events:11.2f} {tests:10.1f} {ns:9.0f}", flush=True)
+
+
+_PROFILED = """
+import ctypes, json, os, sys, time
+from granbrown.engines.edmd import kernel as K
+from granbrown.engines.edmd.throughput import throughput
+n, phi, collisions, cells = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
+throughput(n, phi, 2000, cells, d=3, alpha_g=1.0)                      # compiled here, not read from a cache
+names = []
+for cres in K.run.overloads.values():
+    for f in cres.library._final_module.functions:
+        if not f.is_declaration:
+            try:
+                names.append((cres.library.get_pointer_to_function(f.name), f.name))
+            except Exception:
+                pass
+print(json.dumps({"pid": os.getpid(), "functions": names}), flush=True)
+time.sleep(3)
+print(json.dumps(throughput(n, phi, collisions, cells, d=3, alpha_g=1.0)), flush=True)
+"""
+
+
+def _demangled(name):
+    """'kernel._cross' of numba's mangled _ZN9granbrown7engines4edmd6kernel6_crossB3v90...E..."""
+    parts, rest = [], name[len("_ZN"):] if name.startswith("_ZN") else name
+    while rest[:1].isdigit():
+        k = int(re.match(r"\d+", rest).group())
+        digits = len(str(k))
+        parts.append(rest[digits:digits + k])
+        rest = rest[digits + k:]
+    return ".".join(parts[-2:]) if parts else name[:40]
+
+
+def _perf_split(samples, functions):
+    """Percent of samples per function: (address, name) ranges from `functions`, the rest by perf's own names."""
+    import bisect
+    functions = sorted(functions)
+    starts = [a for a, _ in functions]
+    split = {}
+    for share, where in samples:
+        if where.startswith("0x"):
+            k = bisect.bisect_right(starts, int(where, 16)) - 1
+            where = _demangled(functions[k][1]) if k >= 0 else "other JIT code"
+        split[where] = split.get(where, 0.0) + share
+    return sorted(split.items(), key=lambda kv: -kv[1])
+
+
+def _perf_samples(data):
+    out = subprocess.run(["perf", "report", "-i", str(data), "--stdio", "--sort", "sym"], capture_output=True, text=True)
+    rows = []
+    for line in out.stdout.splitlines():
+        m = re.match(r"\s*([0-9.]+)%\s+\[[.k]\]\s+(\S+)", line)
+        if m:
+            rows.append((float(m.group(1)), m.group(2)))
+    return rows
+
+
+def profiles(checkout, args):
+    """perf profiles of C Cell and edmd at each φ: the share of the run in each function."""
+    if shutil.which("perf") is None:
+        raise SystemExit("--profile needs perf (linux-perf)")
+    scratch = Path(tempfile.mkdtemp(prefix="granbrown-edmd-profile-"))
+    n, collisions = args.n, args.collisions
+    for phi in args.phis:
+        exe = build_c(checkout, "Cell", n, phi, collisions, scratch)
+        subprocess.run(["gcc", "-g", "-Wall", "-Ofast", "-funroll-loops", "-march=native", f"-DGB_N={n}",
+                        f"-DGB_PHI={phi!r}", f"-DGB_COLLISIONS={collisions}", "mdCell.c", "-o", "md", "-lm"],
+                       cwd=exe.parent, check=True, capture_output=True)
+        data = scratch / f"c_{phi:g}.data"
+        subprocess.run(["perf", "record", "-q", "-o", str(data), str(exe)], cwd=exe.parent, check=True,
+                       capture_output=True)
+        print(f"\nphi = {phi:g}: C Cell (perf record of the whole run)")
+        for name, share in _perf_split(_perf_samples(data), [])[:10]:
+            print(f"  {share:5.1f} %  {name}")
+        cells = args.edmd_cells[0] if args.edmd_cells else auto_cells_3d(phi)
+        env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(scratch / f"numba_{phi:g}")}
+        proc = subprocess.Popen([sys.executable, "-c", _PROFILED, str(n), repr(phi), str(collisions), repr(cells)],
+                                cwd=ROOT, env=env, stdout=subprocess.PIPE, text=True)
+        head = json.loads(proc.stdout.readline())
+        data = scratch / f"edmd_{phi:g}.data"
+        perf = subprocess.Popen(["perf", "record", "-q", "-p", str(head["pid"]), "-o", str(data)],
+                                stderr=subprocess.DEVNULL)
+        result = json.loads(proc.stdout.readline())
+        proc.wait()
+        perf.send_signal(2)
+        perf.wait()
+        split = _perf_split(_perf_samples(data), head["functions"])
+        jit = {name for _, name in head["functions"]}
+        loop = [(name, share) for name, share in split if any(_demangled(f) == name for f in jit)]
+        total = sum(share for _, share in loop)
+        print(f"phi = {phi:g}: edmd, {cells:g} a cell, {result['collisions_per_s']:.3g} collisions/s under perf; "
+              f"shares of the event loop's samples ({total:.0f} % of all; the rest is set-up and Python). "
+              "The calendar and the loop itself are kernel.run's own")
+        for name, share in loop[:10]:
+            print(f"  {100 * share / total:5.1f} %  {name}")
+    shutil.rmtree(scratch, ignore_errors=True)
 
 
 def _fit(rows):
