@@ -54,3 +54,22 @@ def test_nothing_is_linked_into_a_run_begun_or_without_a_smaller_one(tmp_path):
     _replicas(begun, 1, "begun")
     assert study.reuse_smaller(begun) == 0
     assert sorted(p.name for p in (begun / "edmd_point_00").iterdir()) == ["replica_0000.npz"]
+
+
+def _row(n, rel, sigma, replicas=100, collisions=1e5):
+    return {"K": 1, "alpha": 0.9, "N": n, "s": 0.02 * n / 3025, "replicas": replicas, "T": 1.0, "T_stderr": rel,
+            "T_theory_sigma": sigma, "msd": 10.0, "msd_stderr": 10 * rel, "msd_theory_sigma": sigma,
+            "collisions_per_replica": collisions}
+
+
+def test_the_guide_takes_the_cheapest_gas_checked_below_the_target_else_the_best_checked():
+    rows = [_row(60, 0.004, 0.5, collisions=1e4), _row(400, 0.002, 1.0, collisions=1e6),
+            _row(100, 0.001, 3.5, collisions=1e4)]                   # N = 100 resolves a bias: never taken
+    loose = study.guide_entry(rows, "T", 0.03)
+    assert (loose["N"], loose["certified"]) == (60, True)                # 2σ = 0.8 % <= 3 %, and the cheapest
+    assert loose["replicas"] == 2                                        # 100 × (0.004/0.03)², rounded up
+    tight = study.guide_entry(rows, "T", 0.005)
+    assert (tight["N"], tight["certified"]) == (400, True)               # only N = 400 is checked below 0.5 %
+    beyond = study.guide_entry(rows, "T", 0.001)
+    assert (beyond["N"], beyond["certified"]) == (400, False)            # none is: the best-checked one, flagged
+    assert study.guide_entry([_row(100, 0.001, 3.5)], "T", 0.03) is None
