@@ -194,6 +194,8 @@ class Point:
         if key not in self.scalars:
             if key.endswith("_plateau") and self.scalars.get("plateau_reason"):      # engines/plateaus.py
                 raise GranbrownError(f"no scalar {key!r} at this point: {self.scalars['plateau_reason']}")
+            if key == "reduced_diffusion" and self.scalars.get("diffusion_reason"):  # engines/plateaus.py
+                raise GranbrownError(f"no scalar {key!r} at this point: {self.scalars['diffusion_reason']}")
             raise GranbrownError(f"no scalar {key!r} at this point (have {', '.join(sorted(self.scalars))})")
         return self.scalars[key], self.scalars.get(key + "_stderr")
 

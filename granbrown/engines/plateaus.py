@@ -16,6 +16,12 @@ times, the relaxation still under way is a bias of the plateau against the level
 Otherwise every *_plateau scalar of the point is left out (with its _stderr): `plateau_ok` is
 false and `plateau_reason` says why and how long a run would do, in one line. Every point says
 `plateau_relaxation_bias`, the theory's bias over its window.
+
+D* (reduced_diffusion, the MSD's slope over the same window ÷ 2d) follows the same rule: the
+Fokker–Planck MSD, Eq. (2.26), is ballistic for t* ≲ 1, and its fitted slope over the window
+falls short of D* by the theory's own amount (diffusion_fit_bias, relative). Where that exceeds
+the D*'s relative standard error (or 5 % without one), D* is left out: `diffusion_ok` false and
+`diffusion_reason` says from which t*max on a run has one.
 """
 from __future__ import annotations
 
@@ -23,7 +29,7 @@ import math
 
 import numpy as np
 
-from analysis.observables import late_mask
+from analysis.observables import diffusion_coefficient, late_mask
 
 from ..errors import GranbrownError
 from ..theory import at_epsilon, epsilon
@@ -31,6 +37,10 @@ from ..theory.finite_mass import hcs_temperature_ratio, temperature_ratio_relaxa
 
 #: the plateau (and its error) that every other *_plateau scalar of a point stands or falls with
 MAIN = "temperature_ratio_plateau"
+#: D*, left out where its fitting window is not yet diffusive
+DIFFUSION = "reduced_diffusion"
+#: the relative tolerance of a D* without a standard error
+DIFFUSION_TOLERANCE = 0.05
 
 
 def clock_of(eps):
@@ -70,8 +80,51 @@ def point_parameters(p, theory_entry):
     return at_epsilon(p, eps) if eps and not math.isclose(eps, epsilon(p), rel_tol=1e-12) else p
 
 
+def diffusion_fit_bias(p, t_star, initial_ratio):
+    """Relative bias of D* fitted to the Fokker–Planck MSD over the late half of these times."""
+    from ..theory.fokker_planck import msd_reduced
+    t = np.asarray(t_star, dtype=float)
+    mask = late_mask(t)
+    return diffusion_coefficient(t, msd_reduced(t, p, initial_ratio), mask, p.dimension) / 0.5 - 1.0
+
+
+def screen_diffusion(result, scene, p):
+    """Leave out D* if the MSD is not yet diffusive over its fitting window (module doc)."""
+    scalars = result.scalars
+    if DIFFUSION not in scalars:
+        return
+    t = result.series.get("t_star")
+    r0 = scene.run["initial_temperature_ratio"]
+    try:
+        pm = point_parameters(p, result.theory)
+        if not t or epsilon(pm) >= 1:
+            return
+        bias = diffusion_fit_bias(pm, t, r0)
+    except GranbrownError:
+        return
+    value, err = scalars[DIFFUSION], scalars.get(DIFFUSION + "_stderr")
+    rel = err / abs(value) if isinstance(err, float) and math.isfinite(err) and err > 0 and value else None
+    tolerance = rel if rel is not None else DIFFUSION_TOLERANCE
+    scalars["diffusion_fit_bias"] = bias
+    scalars["diffusion_ok"] = bool(abs(bias) <= tolerance)
+    if scalars["diffusion_ok"]:
+        return
+    scalars.pop(DIFFUSION)
+    scalars.pop(DIFFUSION + "_stderr", None)
+    need = next((2 * x for x in np.geomspace(1.0, 1e4, 200) if abs(diffusion_fit_bias(pm, np.linspace(0, 2 * x, 41), r0))
+                 <= tolerance), None)
+    remedy = f"a run to t* >= {need:.3g} (run.t_star_max) has one" if need else "no run up to t* = 2e4 has one"
+    scalars["diffusion_reason"] = (
+        f"no D*: over its window t* >= {min(x for x in t if x >= 0.5 * max(t)):.3g} (the run's last half) the MSD "
+        f"is not yet diffusive: the Fokker-Planck MSD's slope there falls short of D* by {100 * abs(bias):.3g} %, more than "
+        + (f"its relative standard error {100 * tolerance:.2g} %" if rel is not None else
+           f"{100 * tolerance:g} % (no standard error measured)") + f"; {remedy}")
+
+
 def screen(result, scene, p):
-    """Leave out the point's plateaus if its tracer had not relaxed over their window (module doc)."""
+    """Leave out the point's plateaus if its tracer had not relaxed over their window, and its D*
+    if its MSD was not yet diffusive there (module doc)."""
+    screen_diffusion(result, scene, p)
     scalars = result.scalars
     if MAIN not in scalars:
         return result

@@ -81,6 +81,8 @@ def result_notes(results):
                          + " (dilute_ok = false); lower system.solid_fraction to compare with theory")
         if scalars.get("plateau_ok") is False:          # engines/plateaus.py: left out, and why
             notes.append(f"{label}: {scalars.get('plateau_reason') or 'no plateau: the tracer had not relaxed'}")
+        if scalars.get("diffusion_ok") is False:        # engines/plateaus.py: D* left out, and why
+            notes.append(f"{label}: {scalars.get('diffusion_reason') or 'no D*: the MSD was not yet diffusive'}")
         for note in theory_.get("notes") or ():
             notes.append(f"{label}: theory: {note}")
     return notes
