@@ -233,6 +233,14 @@ def periodic(c, m, L):
     return c, 0.0
 
 
+@event_kernel(inline="always")
+def _reach(code):
+    """(x0, x1, y0, y1, z0, z1), the cell offsets a scan covers along each axis: −1 to 1 (code < 0,
+    all 3^d cells around), or for a crossing of code 2·axis + up only the layer it made adjacent."""
+    return (1 if code == 1 else -1, -1 if code == 0 else 1, 1 if code == 3 else -1, -1 if code == 2 else 1,
+            1 if code == 5 else -1, -1 if code == 4 else 1)
+
+
 @event_kernel()
 def scan(P, I, F, count, c0, code, i, t, L, d, m):
     """(absolute time, partner) of i's earliest collision with the particles of the cells around
@@ -246,16 +254,7 @@ def scan(P, I, F, count, c0, code, i, t, L, d, m):
         xi, yi = P[i, X] + P[i, V] * age, P[i, X + 1] + P[i, V + 1] * age
         vxi, vyi = P[i, V], P[i, V + 1]
         cx, cy = I[i, CELL], I[i, CELL + 1]
-        # the 3 × 3 cells around (all), or the row or column of 3 that a crossing made adjacent
-        x0, x1, y0, y1 = -1, 1, -1, 1
-        if code == 0:
-            x1 = -1
-        elif code == 1:
-            x0 = 1
-        elif code == 2:
-            y1 = -1
-        elif code == 3:
-            y0 = 1
+        x0, x1, y0, y1 = _reach(code)[:4]
         for oy in range(y0, y1 + 1):
             ny, shy = periodic(cy + oy, m, L)
             for ox in range(x0, x1 + 1):
@@ -268,19 +267,7 @@ def scan(P, I, F, count, c0, code, i, t, L, d, m):
     xi, yi, zi = P[i, X] + P[i, V] * age, P[i, X + 1] + P[i, V + 1] * age, P[i, X + 2] + P[i, V + 2] * age
     vxi, vyi, vzi = P[i, V], P[i, V + 1], P[i, V + 2]
     cx, cy, cz = I[i, CELL], I[i, CELL + 1], I[i, CELL + 2]
-    x0, x1, y0, y1, z0, z1 = -1, 1, -1, 1, -1, 1
-    if code == 0:
-        x1 = -1
-    elif code == 1:
-        x0 = 1
-    elif code == 2:
-        y1 = -1
-    elif code == 3:
-        y0 = 1
-    elif code == 4:
-        z1 = -1
-    elif code == 5:
-        z0 = 1
+    x0, x1, y0, y1, z0, z1 = _reach(code)
     for ox in range(x0, x1 + 1):
         nx, shx = periodic(cx + ox, m, L)
         for oy in range(y0, y1 + 1):
