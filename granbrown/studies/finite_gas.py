@@ -256,39 +256,57 @@ def guide_section(rows):
 
 
 def figure(rows, path):
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    """Top: measured ÷ the unbounded gas's level against s, with the finite-gas theory's curve and
+    the equilibrium rule's. Bottom: measured ÷ the finite-gas theory at each run's ε − 1, where
+    percent-level agreement shows, with the ±HOLDS band and the rule ÷ the theory."""
+    fig, grid = plt.subplots(2, 2, figsize=(12, 8.8), sharex=True, gridspec_kw={"height_ratios": (1.3, 1)})
     s = np.geomspace(min(r["s"] for r in rows) / 1.5, 0.6, 200)
-    for ax, (q, label) in zip(axes, (("T", "T∞/T_g ÷ unbounded gas's finite-Δ Sonine level"),
-                                     ("msd", "MSD(t* = 10) ÷ unbounded gas's Eq. (2.26)"))):
+    shapes = iter("sDv^<>")
+    marker = {k: next(shapes) for k in sorted({r["K"] for r in rows if r["K"] > 1})}
+    for col, (q, label, quantity) in enumerate((("T", "T∞/T_g", "temperature"), ("msd", "MSD(t* = 10)", "msd"))):
+        top, bottom = grid[0, col], grid[1, col]
         for alpha, color in ((0.9, "C0"), (0.8, "C3")):
-            rs = [r for r in rows if r["alpha"] == alpha and r["K"] == 1]
+            rs = sorted((r for r in rows if r["alpha"] == alpha and r["K"] == 1), key=lambda r: r["s"])
             if not rs:
                 continue
             x = np.array([r["s"] for r in rs])
             ref = np.array([r[f"{q}_unbounded"] for r in rs])
-            ax.errorbar(x, [r[q] for r in rs] / ref, yerr=[r[f"{q}_stderr"] for r in rs] / ref, fmt="o", ms=5,
-                        capsize=3, color=color, label=f"edmd, one tracer, α = {alpha:g}")
+            top.errorbar(x, [r[q] for r in rs] / ref, yerr=[r[f"{q}_stderr"] for r in rs] / ref, fmt="o", ms=5,
+                         capsize=3, color=color, label=f"edmd, one tracer, α = {alpha:g}")
             p = theory.at_epsilon(Parameters(2, 0.02, alpha, 0.99), float(np.mean([r["epsilon_measured"] for r in rs])))
-            curve = [finite_gas.correction("temperature", p, v, 1) if q == "T" else
-                     finite_gas.correction("msd", p, v, 1, [10.0])[0] for v in s]
-            ax.plot(s, curve, "-", color=color, lw=1.2, label=f"finite-gas theory, α = {alpha:g} (mean ε of its runs)")
-            ax.plot(x, [r[f"{q}_theory"] for r in rs] / ref, "_", color=color, ms=12, mew=2,
-                    label=f"finite-gas theory at each run's ε, α = {alpha:g}")
-        many = [r for r in rows if r["K"] > 1]
-        for r in many:
-            ref = r[f"{q}_unbounded"]
-            ax.errorbar([r["s"]], [r[q] / ref], yerr=[r[f"{q}_stderr"] / ref], fmt="s", ms=5, capsize=3, color="C2",
-                        label=f"edmd, K = {r['K']} per gas of {r['N']}, α = {r['alpha']:g}")
-            ax.plot([r["s"]], [r[f"{q}_theory"] / ref], "x", color="C2", ms=8, mew=2,
-                    label=f"finite-gas theory, K = {r['K']}")
-        old = [finite_gas.equilibrium_share_factor("temperature" if q == "T" else "msd", v, 1) for v in s]
-        ax.plot(s, old, "k--", lw=1, label="equilibrium rule (1 − s)" + ("" if q == "T" else "²"))
-        ax.set(xscale="log", xlabel="s = M/M_tot (one tracer's share of the mass)", ylabel=label)
-        ax.set_xticks([v for v in (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5) if s[0] <= v <= s[-1]])
-        ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
-        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
+            curve = np.array([finite_gas.correction(quantity, p, v, 1) if q == "T" else
+                              finite_gas.correction(quantity, p, v, 1, [10.0])[0] for v in s])
+            old = np.array([finite_gas.equilibrium_share_factor(quantity, v, 1) for v in s])
+            top.plot(s, curve, "-", color=color, lw=1.2, label=f"finite-gas theory, α = {alpha:g} (mean ε of its runs)")
+            theory_at_runs = np.array([r[f"{q}_theory"] for r in rs])
+            bottom.errorbar(x * (1.02 if alpha == 0.8 else 1.0), [r[q] for r in rs] / theory_at_runs - 1,
+                            yerr=[r[f"{q}_stderr"] for r in rs] / theory_at_runs, fmt="o", ms=5, capsize=3,
+                            color=color, label=f"edmd, one tracer, α = {alpha:g}")
+            bottom.plot(s, old / curve - 1, "--", color=color, lw=1,
+                        label=f"equilibrium rule ÷ finite-gas theory, α = {alpha:g}")
+        for r in (r for r in rows if r["K"] > 1):
+            ref, th = r[f"{q}_unbounded"], r[f"{q}_theory"]
+            tag = f"K = {r['K']} per gas of {r['N']}, α = {r['alpha']:g}"
+            top.errorbar([r["s"]], [r[q] / ref], yerr=[r[f"{q}_stderr"] / ref], fmt=marker[r["K"]], ms=5, capsize=3,
+                         color="C2", label=f"edmd, {tag}")
+            top.plot([r["s"]], [th / ref], "x", color="C2", ms=8, mew=2)
+            bottom.errorbar([r["s"]], [r[q] / th - 1], yerr=[r[f"{q}_stderr"] / th], fmt=marker[r["K"]], ms=5,
+                            capsize=3, color="C2", label=f"edmd, {tag}")
+        top.plot(s, [finite_gas.equilibrium_share_factor(quantity, v, 1) for v in s], "k--", lw=1,
+                 label="equilibrium rule (1 − s)" + ("" if q == "T" else "²"))
+        top.plot([], [], "x", color="C2", ms=8, mew=2, label="finite-gas theory at K > 1")
+        top.set(ylabel=f"{label} ÷ unbounded gas's " + ("finite-Δ Sonine level" if q == "T" else "Eq. (2.26)"))
+        bottom.axhspan(-HOLDS, HOLDS, color="0.85", lw=0, label=f"±{100 * HOLDS:g} %")
+        bottom.axhline(0, color="k", lw=0.8)
+        bottom.set(xscale="log", xlabel="s = M/M_tot (one tracer's share of the mass)",
+                   ylabel=f"{label} ÷ finite-gas theory − 1")
+        bottom.yaxis.set_major_formatter(matplotlib.ticker.PercentFormatter(1.0))
+        for ax in (top, bottom):
+            ax.set_xticks([v for v in (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5) if s[0] <= v <= s[-1]])
+            ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize=7)
     fig.suptitle("The Fig. 7 tracer (Δ = 0.02, α_g = 0.99, nσ² = 1.32×10⁻³) in finite gases of exact hard disks")
     fig.tight_layout()
     fig.savefig(path, dpi=130)
