@@ -197,6 +197,8 @@ def cost_section(rows, heading="##"):
     return lines + [""]
 
 
+#: the exact MSD(t* = 10) over Eq. (2.26) in the unbounded gas, an O(Δ) effect (DSMC, many_tracers.md)
+MSD_O_DELTA = 0.008
 #: the guide's targets (relative standard error of T∞/T_g and of MSD(t* = 10))
 GUIDE_TARGETS = (0.03, 0.01, 0.003)
 
@@ -313,6 +315,33 @@ def figure(rows, path):
     plt.close(fig)
 
 
+def _weighted(rows, q):
+    """Weighted mean and standard error of measured ÷ finite-gas theory − 1 over rows."""
+    y = np.array([r[q] / r[f"{q}_theory"] - 1 for r in rows])
+    w = np.array([(r[f"{q}_theory"] / r[f"{q}_stderr"]) ** 2 for r in rows])
+    return float(np.sum(w * y) / np.sum(w)), float(np.sum(w) ** -0.5)
+
+
+def msd_residuals(rows):
+    """One paragraph: the one-tracer MSD(t*max) against the finite gas's Fokker–Planck curve, pooled
+    in three ranges of s and in all, against the O(Δ) excess the unbounded gas already has."""
+    parts = []
+    for name, keep in (("s < 0.1", lambda r: r["s"] < 0.1), ("0.1 ≤ s < 0.3", lambda r: 0.1 <= r["s"] < 0.3),
+                       ("s ≥ 0.3", lambda r: r["s"] >= 0.3)):
+        rs = [r for r in rows if r["K"] == 1 and keep(r)]
+        if rs:
+            m, e = _weighted(rs, "msd")
+            parts.append(f"{name}: {100 * m:+.1f} ± {100 * e:.1f} % ({len(rs)} points)")
+    m, e = _weighted([r for r in rows if r["K"] == 1], "msd")
+    left = m - MSD_O_DELTA
+    return ("The one-tracer MSD(t*max) against the finite gas's Fokker–Planck curve, pooled over both α: "
+            + "; ".join(parts) + f"; all together {100 * m:+.1f} ± {100 * e:.1f} %. The curve leaves out the O(Δ) "
+            f"excess of the exact MSD over Eq. (2.26), {100 * MSD_O_DELTA:+.1f} % in the unbounded gas "
+            f"(many_tracers.md); what remains, {100 * left:+.1f} ± {100 * e:.1f} % ({left / e:+.1f}σ), is "
+            + ("not resolved" if abs(left) <= 2 * e else "resolved") + ", and a dependence on s (the box's own "
+            "modes would grow as O(s)) is not either at these errors.")
+
+
 def _holds(rows):
     """The largest s (one tracer) up to which every point agrees with the theory to HOLDS within 2σ."""
     ok = [r for r in sorted(rows, key=lambda r: r["s"]) if r["K"] == 1]
@@ -358,7 +387,8 @@ def run(args):
                    f"{100 * max(r['T_stderr'] / r['T'] for r in rows):.1f} %, so a 1 % certificate needs errors below "
                    "0.5 %, which these runs do not reach)." if holds else
                    "No point agrees to 1 % within 2σ at these errors."),
-              "", many_tracers_note(), "", "![finite gases](finite_gas.png)", "", *cost_section(rows),
+              "", msd_residuals(rows), "", many_tracers_note(), "", "![finite gases](finite_gas.png)", "",
+              *cost_section(rows),
               *guide_section(rows),
               "Data: [finite_gas.csv](finite_gas.csv)."]
     write_page(out / "finite_gas.md", lines)
