@@ -45,7 +45,6 @@ def test_a_pairs_joint_scan_finds_what_two_scans_find():
         compared = across = 0
         for _ in range(600):
             i = int(rng.integers(P.shape[0]))
-            ci = K.cell_id(I, i, m)
             around = [(I[i, K.CELL] + ox) % m + m * ((I[i, K.CELL + 1] + oy) % m) for oy in (-1, 0, 1) for ox in (-1, 0, 1)]
             full = [x for x in around if count[x] > 0]
             cj = full[rng.integers(len(full))]
@@ -55,8 +54,8 @@ def test_a_pairs_joint_scan_finds_what_two_scans_find():
             for p in (i, j):                    # both updated at t, as after their collision
                 K._advance(P, p, t, 2)
                 cells.sync(P, I, F, p, 2, m)
-            one = cells.scan(P, I, F, count, ci, -1, i, t, L, 2, m)
-            other = cells.scan(P, I, F, count, K.cell_id(I, j, m), -1, j, t, L, 2, m)
+            one = cells.scan(P, I, F, count, -1, i, t, L, 2, m)
+            other = cells.scan(P, I, F, count, -1, j, t, L, 2, m)
             ti, pi, tj, pj = cells.scan_pair(P, I, F, count, i, j, t, L)
             assert (pi, pj) == (one[1], other[1])
             np.testing.assert_allclose([ti, tj], [one[0], other[0]], rtol=1e-12)
@@ -72,7 +71,7 @@ def _lists_hold_every_particle_once_in_its_cell(S, m, L, w):
         j, before = count[c], -1
         while j >= 0:
             seen[j] += 1
-            assert K.cell_id(I, j, m) == c and I[j, PREV] == before
+            assert cells.cell_id(I, j, m) == c and I[j, PREV] == before
             before, j = j, I[j, NEXT]
     assert (seen == 1).all()
     for k in range(3):                      # the cell of each particle is the cell of its position
@@ -88,7 +87,7 @@ def _brute_force(P, I, i, t, L, m):
     images = np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1])).reshape(3, -1).T
     best, partner = np.inf, -1
     for j in range(P.shape[0]):
-        if j == i:
+        if j == i or (I[i, K.TRACER] and I[j, K.TRACER]):       # tracers pass through each other
             continue
         for image in images:
             if np.any(np.abs(I[j, K.CELL:K.CELL + 3] + m * image - I[i, K.CELL:K.CELL + 3]) > 1):
@@ -106,25 +105,29 @@ def _brute_force(P, I, i, t, L, m):
 
 
 def test_3d_cell_lists_stay_whole_and_a_scan_finds_what_a_search_of_all_particles_finds():
-    """3D, after thousands of crossings (box sides included), at 0.2, 1 and 4 particles a cell
-    and at 2 cells per side: the lists hold each particle once, in the cell of its position, and
-    the scan of the cells around a particle finds the earliest partner a test of each particle
-    in those cells finds."""
+    """3D, after hundreds of crossings (box sides included), at 0.2, 1 and 4 particles a cell,
+    at 3 cells per side and at 2 (a box of 5 spheres, each cell its own neighbour on both sides):
+    the lists hold each particle once, in the cell of its position, and the scan of the cells
+    around a particle finds the earliest partner a test of each image of each particle in those
+    cells finds, with half the particles tracers, which pass through each other."""
     rng = np.random.default_rng(2)
-    for phi, per_cell, n in ((0.1, 0.2, 500), (0.1, 1.0, 500), (0.01, 4.0, 500), (0.1, 40.0, 100)):
+    for phi, per_cell, n, m_expected in ((0.1, 0.2, 500, None), (0.1, 1.0, 500, None), (0.01, 4.0, 500, None),
+                                         (0.1, 40.0, 100, 3), (0.1, 40.0, 5, 2)):
         su, nu = gas_setup(n, phi, per_cell, d=3, alpha_g=1.0)
         S, g, c, prm, ip = R.new_gas(su, 7)
         R.advance_to(S, g, c, prm, ip, 20.0 / nu, su, "test")
-        assert c[K.C_CROSSINGS] > 500 and np.abs(S[2][:, K.IMG:K.IMG + 3]).sum() > 0     # box sides crossed
+        assert c[K.C_CROSSINGS] > min(500, 10 * n) and np.abs(S[2][:, K.IMG:K.IMG + 3]).sum() > 0     # box sides crossed
         m, L, w = int(ip[K.I_M]), prm[K.P_L], prm[K.P_W]
+        assert m_expected is None or m == m_expected
+        S[2][rng.permutation(n)[:max(2, n // 2)], K.TRACER] = 1
         _lists_hold_every_particle_once_in_its_cell(S, m, L, w)
         P, I, F, count = S[0], S[2], S[6], S[7]
         t = g[K.G_TIME]
         found_some = 0
         for i in rng.integers(n, size=60):
-            found = cells.scan(P, I, F, count, K.cell_id(I, i, m), -1, int(i), t, L, 3, m)
+            found = cells.scan(P, I, F, count, -1, int(i), t, L, 3, m)
             exact = _brute_force(P, I, int(i), t, L, m)
             assert found[1] == exact[1]
             np.testing.assert_allclose(found[0], exact[0], rtol=1e-12)
             found_some += exact[1] >= 0
-        assert found_some > 10
+        assert found_some > min(10, n // 2)

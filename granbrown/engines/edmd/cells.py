@@ -11,7 +11,7 @@ particle's 64-byte row of P, which a pair test needs anyway: 2.4×10⁵ → 5.2�
 5880 → 215 bytes a particle. A scan_pair for 3D (the union of both partners' cells, each list
 read once) was 4 % slower there and is not kept.
 
-A cell's slots hold copies of what a pair test reads, field by field, so a scan is a loop over
+In 2D a cell's slots hold copies of what a pair test reads, field by field, so a scan is a loop over
 contiguous floats without a branch per pair: the periodic image is one shift per neighbouring
 cell (cells are at least one contact distance wide, so every partner within reach is in the
 3^d cells around, each at the image its cell's shift gives), and a particle's own slot drops
@@ -20,8 +20,12 @@ cell itself, or the same neighbour on both sides, is scanned once per image, eac
 own shift, and the crossings keep the images current over any flight.
 
 After a collision both partners need a full scan, and their 3 × 3 neighbourhoods overlap (the
-same 9 cells when they share a cell): scan_pair reads the union once, testing both against
+same 9 cells when they share a cell): in 2D scan_pair reads the union once, testing both against
 each slot of a cell in both neighbourhoods.
+
+A 3D list holds its cell's particles newest first, so where two partners of a particle tie
+exactly (both touching it, clamped to dt = 0, as in a collapsing cluster) the scan keeps the
+other one of the two than the slots did; without such ties the trajectories are bit-identical.
 
 Measured and not taken: slots blocked by PAD (F[c, s // PAD, field, s % PAD], so a dense cell's
 scan reads 4 cache lines instead of one line per field, and the slots a cell leaves empty are
@@ -242,9 +246,9 @@ def _reach(code):
 
 
 @event_kernel()
-def scan(P, I, F, count, c0, code, i, t, L, d, m):
+def scan(P, I, F, count, code, i, t, L, d, m):
     """(absolute time, partner) of i's earliest collision with the particles of the cells around
-    cell c0: all of them if code < 0, else the layer that a crossing of that code made adjacent.
+    i's cell: all of them if code < 0, else the layer that a crossing of that code made adjacent.
     (Whole tables and indices are passed, not rows: a row would be a new array view per call.)"""
     tracer = I[i, TRACER] == 1
     age = t - P[i, TU]

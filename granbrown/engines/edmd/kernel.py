@@ -5,8 +5,9 @@ count when it was predicted) and its next cell crossing; the calendar (calendar.
 heap) holds the earlier of the two. Free flight is lazy (a particle carries the time of its
 last update). A collision whose partner has collided since it was predicted is stale: its owner
 is rescanned. A crossing keeps the pending collision and scans only the layer of cells that
-became adjacent. The two partners of a collision are scanned again in one sweep over their
-cells (cells.scan_pair). Particles are stored by cell for the scans (cells.py).
+became adjacent. The two partners of a collision are scanned again, in 2D in one sweep over
+their cells (cells.scan_pair). Particles are stored by cell for the scans: in 2D in slots, in 3D
+in linked lists over P (cells.py).
 
 Velocities are rescaled by one factor when the gas has cooled by 4: for hard particles that
 is an exact change of time variable (docs/theory.md §9); pending event times map as
@@ -26,7 +27,7 @@ import numpy as np
 
 from ..dsmc.rng import normal_pair, seed_stream
 from . import calendar, cells
-from .cells import cell_id, sync
+from .cells import sync
 from .jit import event_kernel
 from .layout import CC, CELL, CJ, CNT, CT, DIAM, IMG, LAST, MASS, NI, NP, NQ, RAPID, SLOT, TRACER, TU, V, XD, XT, X
 
@@ -52,8 +53,8 @@ INF = np.inf
 
 
 def new_tables(n, m, d, capacity):
-    """The state of n unit gas particles on an m^d cell grid, empty calendar and cells of
-    `capacity` slots."""
+    """The state of n unit gas particles on an m^d cell grid, empty calendar and cells: of
+    `capacity` slots in 2D, empty lists in 3D (whose slot table is a placeholder)."""
     P = np.zeros((n, NP))
     P[:, DIAM] = 1.0
     Q = np.zeros((n, NQ))
@@ -105,8 +106,7 @@ def cross_time(P, I, i, w, d):
 def predict(P, Q, I, F, count, i, t, prm, ip):
     """Recompute all of i's events from time t; returns its new calendar key (the caller
     puts it in the calendar)."""
-    c = cell_id(I, i, ip[I_M])
-    best, partner = cells.scan(P, I, F, count, c, -1, i, t, prm[P_L], ip[I_D], ip[I_M])
+    best, partner = cells.scan(P, I, F, count, -1, i, t, prm[P_L], ip[I_D], ip[I_M])
     Q[i, CT] = best
     I[i, CJ] = partner
     I[i, CC] = I[partner, CNT] if partner >= 0 else 0
@@ -185,8 +185,7 @@ def _cross(P, Q, I, F, count, i, t, prm, ip):
         P[i, X + k] -= image
         I[i, IMG + k] += 1 if image > 0.0 else -1
     cells.append(P, I, F, count, i, d, m)
-    c = cell_id(I, i, m)
-    best, partner = cells.scan(P, I, F, count, c, code, i, t, prm[P_L], d, m)
+    best, partner = cells.scan(P, I, F, count, code, i, t, prm[P_L], d, m)
     if best < Q[i, CT]:
         Q[i, CT] = best
         I[i, CJ] = partner
