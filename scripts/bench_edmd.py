@@ -92,7 +92,7 @@ def worktree(rev):
 
 def auto_cells(phi):
     from granbrown.engines.edmd.engine import cells_for
-    return cells_for({"cell_particles": "auto"}, phi)
+    return cells_for({"cell_particles": "auto"}, phi, 2)
 
 
 def main():

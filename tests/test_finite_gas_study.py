@@ -73,3 +73,15 @@ def test_the_guide_takes_the_cheapest_gas_checked_below_the_target_else_the_best
     beyond = study.guide_entry(rows, "T", 0.001)
     assert (beyond["N"], beyond["certified"]) == (400, False)            # none is: the best-checked one, flagged
     assert study.guide_entry([_row(100, 0.001, 3.5)], "T", 0.03) is None
+
+
+def test_a_replica_saved_again_in_the_bigger_run_leaves_the_smaller_run_s_file_as_it_was(tmp_path):
+    """The engine saves a replica through a temporary file and a rename (checkpoints.save_npz),
+    which replaces the link in the bigger run and does not write through it into the donor."""
+    from granbrown.engines.checkpoints import save_npz
+    _replicas(tmp_path / "a0.9_n60_k1_r3_s21", 3, "donor")
+    target = tmp_path / "a0.9_n60_k1_r6_s21"
+    study.reuse_smaller(target)
+    save_npz(target / "edmd_point_00" / "replica_0001.npz", x=[1.0, 2.0])
+    assert (tmp_path / "a0.9_n60_k1_r3_s21" / "edmd_point_00" / "replica_0001.npz").read_text() == "donor1"
+    assert (target / "edmd_point_00" / "replica_0001.npz").stat().st_nlink == 1

@@ -13,6 +13,7 @@ the difference.
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 import os
 import re
@@ -149,8 +150,6 @@ def cost_rows(rows, alpha=0.9):
     """What the paper's Fig. 7 precision costs in a smaller gas with the finite-gas theory applied:
     replicas for its relative errors on T∞/T_g and MSD (errors scale as 1/√replicas from each run's
     own), collisions, and the wall time on 2 cores at the cost model's rate (calibration.rate)."""
-    phi = 1.0383e-3
-    cells = cells_for({"cell_particles": "auto"}, phi)
     out = []
     ref = PAPER_PROTOCOL
     for r in sorted((r for r in rows if r["K"] == 1 and r["alpha"] == alpha), key=lambda r: -r["N"]):
@@ -158,14 +157,12 @@ def cost_rows(rows, alpha=0.9):
                                    (r["msd_stderr"] / r["msd"] / ref["msd_rel"]) ** 2)
         replicas = math.ceil(need)
         collisions = replicas * r["collisions_per_replica"]
-        per_s = rate(("edmd", 2, phi, r["N"], cells))[0]
         out.append({"N": r["N"], "s": r["s"], "replicas": replicas, "collisions": collisions,
-                    "wall_s": collisions / per_s / 2, "measured_rate": r["collisions_per_s"],
+                    "wall_s": wall_on_two_cores(r["N"], collisions), "measured_rate": r["collisions_per_s"],
                     "T_sigma": r["T_theory_sigma"], "msd_sigma": r["msd_theory_sigma"]})
-    per_s = rate(("edmd", 2, phi, ref["N"], cells))[0]
     collisions = ref["replicas"] * ref["collisions_per_replica"]
     out.append({"N": ref["N"], "s": finite_gas.momentum_share(0.02, ref["N"], 1), "replicas": ref["replicas"],
-                "collisions": collisions, "wall_s": collisions / per_s / 2, "measured_rate": math.nan,
+                "collisions": collisions, "wall_s": wall_on_two_cores(ref["N"], collisions), "measured_rate": math.nan,
                 "T_sigma": math.nan, "msd_sigma": math.nan})
     return out
 
@@ -197,6 +194,17 @@ def cost_section(rows, heading="##"):
     return lines + [""]
 
 
+#: the paper's density (nσ² = 1.322×10⁻³)
+PHI = 1.0383e-3
+
+
+def wall_on_two_cores(n, collisions):
+    """Seconds of `collisions` gas collisions of N = n disks at the paper's density on 2 cores, at
+    the cost model's rate (calibration.rate, the automatic cell size), as `granbrown show` projects."""
+    cells = cells_for({"cell_particles": "auto"}, PHI, 2)
+    return collisions / rate(("edmd", 2, PHI, n, cells))[0] / 2
+
+
 #: the exact MSD(t* = 10) over Eq. (2.26) in the unbounded gas, an O(Δ) effect (DSMC, many_tracers.md)
 MSD_O_DELTA = 0.008
 #: the guide's targets (relative standard error of T∞/T_g and of MSD(t* = 10))
@@ -209,16 +217,14 @@ def guide_entry(rows, q, target, alpha=0.9):
     theory (|σ| ≤ 2) whose check (2σ of its own comparison) is below the target, else the
     best-checked one. A dict (N, s, replicas, wall_s on 2 cores at the cost model's rate, scaled by
     statistics alone: replicas × (error/target)², checked, certified), or None."""
-    phi = 1.0383e-3
-    cells = cells_for({"cell_particles": "auto"}, phi)
     found = []
     for r in rows:
         if r["K"] != 1 or r["alpha"] != alpha or abs(r[f"{q}_theory_sigma"]) > 2:
             continue
         rel = r[f"{q}_stderr"] / r[q]
         replicas = math.ceil(r["replicas"] * (rel / target) ** 2)
-        wall = replicas * r["collisions_per_replica"] / rate(("edmd", 2, phi, r["N"], cells))[0] / 2
-        found.append({"N": r["N"], "s": r["s"], "replicas": replicas, "wall_s": wall, "checked": 2 * rel})
+        found.append({"N": r["N"], "s": r["s"], "replicas": replicas,
+                      "wall_s": wall_on_two_cores(r["N"], replicas * r["collisions_per_replica"]), "checked": 2 * rel})
     if not found:
         return None
     certified = [f for f in found if f["checked"] <= target]
@@ -263,7 +269,7 @@ def figure(rows, path):
     percent-level agreement shows, with the ±HOLDS band and the rule ÷ the theory."""
     fig, grid = plt.subplots(2, 2, figsize=(12, 8.8), sharex=True, gridspec_kw={"height_ratios": (1.3, 1)})
     s = np.geomspace(min(r["s"] for r in rows) / 1.5, 0.6, 200)
-    shapes = iter("sDv^<>")
+    shapes = itertools.cycle("sDv^<>")
     marker = {k: next(shapes) for k in sorted({r["K"] for r in rows if r["K"] > 1})}
     for col, (q, label, quantity) in enumerate((("T", "T∞/T_g", "temperature"), ("msd", "MSD(t* = 10)", "msd"))):
         top, bottom = grid[0, col], grid[1, col]
@@ -296,7 +302,8 @@ def figure(rows, path):
                             capsize=3, color="C2", label=f"edmd, {tag}")
         top.plot(s, [finite_gas.equilibrium_share_factor(quantity, v, 1) for v in s], "k--", lw=1,
                  label="equilibrium rule (1 − s)" + ("" if q == "T" else "²"))
-        top.plot([], [], "x", color="C2", ms=8, mew=2, label="finite-gas theory at K > 1")
+        if marker:
+            top.plot([], [], "x", color="C2", ms=8, mew=2, label="finite-gas theory at K > 1")
         top.set(ylabel=f"{label} ÷ unbounded gas's " + ("finite-Δ Sonine level" if q == "T" else "Eq. (2.26)"))
         bottom.axhspan(-HOLDS, HOLDS, color="0.85", lw=0, label=f"±{100 * HOLDS:g} %")
         bottom.axhline(0, color="k", lw=0.8)
@@ -332,14 +339,22 @@ def msd_residuals(rows):
         if rs:
             m, e = _weighted(rs, "msd")
             parts.append(f"{name}: {100 * m:+.1f} ± {100 * e:.1f} % ({len(rs)} points)")
-    m, e = _weighted([r for r in rows if r["K"] == 1], "msd")
+    one = [r for r in rows if r["K"] == 1]
+    m, e = _weighted(one, "msd")
     left = m - MSD_O_DELTA
-    return ("The one-tracer MSD(t*max) against the finite gas's Fokker–Planck curve, pooled over both α: "
+    x = np.array([r["s"] for r in one])
+    y = np.array([r["msd"] / r["msd_theory"] - 1 for r in one])
+    w = np.array([(r["msd_theory"] / r["msd_stderr"]) ** 2 for r in one])
+    (slope, _), cov = np.polyfit(x, y, 1, w=np.sqrt(w), cov="unscaled")
+    ds = float(np.sqrt(cov[0, 0]))
+    alphas = " and ".join(f"{a:g}" for a in sorted({r["alpha"] for r in one}, reverse=True))
+    return (f"The one-tracer MSD(t*max) against the finite gas's Fokker–Planck curve, pooled over α = {alphas}: "
             + "; ".join(parts) + f"; all together {100 * m:+.1f} ± {100 * e:.1f} %. The curve leaves out the O(Δ) "
             f"excess of the exact MSD over Eq. (2.26), {100 * MSD_O_DELTA:+.1f} % in the unbounded gas "
             f"(many_tracers.md); what remains, {100 * left:+.1f} ± {100 * e:.1f} % ({left / e:+.1f}σ), is "
-            + ("not resolved" if abs(left) <= 2 * e else "resolved") + ", and a dependence on s (the box's own "
-            "modes would grow as O(s)) is not either at these errors.")
+            + ("not resolved" if abs(left) <= 2 * e else "resolved") + f". A straight line in s has slope "
+            f"{100 * slope:+.1f} ± {100 * ds:.1f} % per unit s ({slope / ds:+.1f}σ): a dependence on s (the box's own "
+            "modes would grow as O(s)) is " + ("not resolved" if abs(slope) <= 2 * ds else "resolved") + ".")
 
 
 def _holds(rows):

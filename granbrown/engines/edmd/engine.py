@@ -51,10 +51,13 @@ def _auto_or_positive(name, value):
         raise ParameterError(name, "'auto' or a number > 0", value) from None
 
 
-def cells_for(options, solid_fraction, dimension=2):
-    """The cell size in gas particles per cell: the scene's, or by density for "auto"."""
+def cells_for(options, solid_fraction, dimension):
+    """The cell size in gas particles per cell: the scene's, or by density for "auto" (the
+    fastest measured sizes of that dimension)."""
     if options["cell_particles"] != "auto":
         return options["cell_particles"]
+    if dimension not in FASTEST_CELLS:
+        raise ParameterError(f"system.dimension must be 2 or 3 for edmd; got {dimension!r}")
     phis, cells = zip(*FASTEST_CELLS[dimension])
     k = np.exp(np.interp(math.log(solid_fraction), np.log(phis), np.log(cells)))
     return float(round(k, 1))
