@@ -197,8 +197,9 @@ _C_PATCHES = (
 )
 
 
-def build_c(checkout, code, n, phi, collisions, scratch):
-    """The C code `code` of the EDMD checkout, patched and built in `scratch`; its executable."""
+def build_c(checkout, code, n, phi, collisions, scratch, extra_flags=()):
+    """The C code `code` of the EDMD checkout, patched and built in `scratch` with its own flags
+    (and `extra_flags`); its executable."""
     src = checkout / C_CODES[code]
     folder = scratch / f"{code}_{n}_{phi:g}"
     if folder.exists():
@@ -212,15 +213,19 @@ def build_c(checkout, code, n, phi, collisions, scratch):
                              "this script knows the EDMD checkout of commit 2d0c862")
     (folder / src.name).write_text(text)
     exe = folder / "md"
-    subprocess.run(["gcc", "-Wall", "-Ofast", "-funroll-loops", "-march=native", f"-DGB_N={n}", f"-DGB_PHI={phi!r}",
-                    f"-DGB_COLLISIONS={collisions}", src.name, "-o", "md", "-lm"], cwd=folder, check=True,
-                   capture_output=True)
+    built = subprocess.run(["gcc", *extra_flags, "-Wall", "-Ofast", "-funroll-loops", "-march=native", f"-DGB_N={n}",
+                            f"-DGB_PHI={phi!r}", f"-DGB_COLLISIONS={collisions}", src.name, "-o", "md", "-lm"],
+                           cwd=folder, capture_output=True, text=True)
+    if built.returncode:
+        raise SystemExit(f"{src}: gcc failed on the patched copy in {folder}:\n{built.stderr.strip()}")
     return exe
 
 
 def timed_c(exe):
     out = subprocess.run([str(exe)], cwd=exe.parent, capture_output=True, text=True, check=True)
-    line = next(ln for ln in out.stdout.splitlines() if ln.startswith("GRANBROWN "))
+    line = next((ln for ln in out.stdout.splitlines() if ln.startswith("GRANBROWN ")), None)
+    if line is None:
+        raise SystemExit(f"{exe}: no GRANBROWN line in its output (the patch of its main loop did not take?)")
     r = json.loads(line.split(" ", 1)[1])
     r["collisions_per_s"] = r["collisions"] / r["wall_s"]
     return r
@@ -262,7 +267,8 @@ def auto_cells_3d(phi):
 
 def _print_c_rows(phi, runs):
     print(f"\nphi = {phi:g}")
-    print(f"  {'code':14s} {'coll/s median (rounds)':>40s} {'events/coll':>11s} {'tests/coll':>10s} {'ns/event':>9s}")
+    print(f"  {'code':14s} {'coll/s median (rounds)':>40s} {'events/coll':>11s} {'tests/coll':>10s} {'ns/event':>9s}"
+          "   (edmd's tests/coll estimated from the mean occupancy, throughput.py; the C codes' counted)")
     for name, rs in runs.items():
         rate = statistics.median(r["collisions_per_s"] for r in rs)
         if name.startswith("edmd"):
@@ -341,10 +347,7 @@ def profiles(checkout, args):
     scratch = Path(tempfile.mkdtemp(prefix="granbrown-edmd-profile-"))
     n, collisions = args.n, args.collisions
     for phi in args.phis:
-        exe = build_c(checkout, "Cell", n, phi, collisions, scratch)
-        subprocess.run(["gcc", "-g", "-Wall", "-Ofast", "-funroll-loops", "-march=native", f"-DGB_N={n}",
-                        f"-DGB_PHI={phi!r}", f"-DGB_COLLISIONS={collisions}", "mdCell.c", "-o", "md", "-lm"],
-                       cwd=exe.parent, check=True, capture_output=True)
+        exe = build_c(checkout, "Cell", n, phi, collisions, scratch, extra_flags=("-g",))
         data = scratch / f"c_{phi:g}.data"
         subprocess.run(["perf", "record", "-q", "-o", str(data), str(exe)], cwd=exe.parent, check=True,
                        capture_output=True)
