@@ -357,15 +357,41 @@ def msd_residuals(rows):
             "modes would grow as O(s)) is " + ("not resolved" if abs(slope) <= 2 * ds else "resolved") + ".")
 
 
-def _holds(rows):
-    """The largest s (one tracer) up to which every point agrees with the theory to HOLDS within 2σ."""
-    ok = [r for r in sorted(rows, key=lambda r: r["s"]) if r["K"] == 1]
-    best = None
-    for r in ok:
-        if abs(r["T"] / r["T_theory"] - 1) - 2 * r["T_stderr"] / r["T_theory"] > HOLDS:
-            break
-        best = r["s"]
-    return best
+#: a point counts as measured to about 1 % when its T∞/T_g error is at most this (relative)
+PRECISE = 0.015
+
+
+def where_it_holds(rows):
+    """One paragraph: at the one-tracer points measured to about 1 % on T∞/T_g (and so about 2 % on
+    the MSD), the largest deviation from the finite-gas theory, and from the equilibrium rule."""
+    precise = sorted((r for r in rows if r["K"] == 1 and r["T_stderr"] / r["T"] <= PRECISE), key=lambda r: r["s"])
+    if not precise:
+        return (f"Where it holds: no one-tracer point is measured to {100 * PRECISE:g} % on T∞/T_g here, so the "
+                "theory is checked only to the errors in the table.")
+    rel = lambda r, q: r[f"{q}_stderr"] / r[q]                                     # noqa: E731
+    dev = lambda r, q, ref: r[q] / r[f"{q}_{ref}"] - 1                             # noqa: E731
+    worst = lambda q, ref: max(precise, key=lambda r: abs(r[f"{q}_{ref}_sigma"]))  # noqa: E731
+    parts = []
+    for q, name in (("T", "T∞/T_g"), ("msd", "MSD(t*max)")):
+        w, o = worst(q, "theory"), worst(q, "old")
+        parts.append(f"{name} (errors {100 * min(rel(r, q) for r in precise):.1f}–{100 * max(rel(r, q) for r in precise):.1f} %) "
+                     f"deviates from the finite-gas theory by at most {w[f'{q}_theory_sigma']:+.1f}σ "
+                     f"({100 * dev(w, q, 'theory'):+.1f} % at N = {w['N']}, α = {w['alpha']:g}), from the equilibrium "
+                     f"rule by up to {o[f'{q}_old_sigma']:+.1f}σ ({100 * dev(o, q, 'old'):+.1f} % at N = {o['N']}, "
+                     f"α = {o['alpha']:g})")
+    alphas = " and ".join(f"{a:g}" for a in sorted({r["alpha"] for r in precise}, reverse=True))
+    z = [abs(r[f"{q}_theory_sigma"]) for r in precise for q in ("T", "msd")]
+    text = (f"Where it holds: at the {len(precise)} one-tracer points measured to about 1 % (N = "
+            f"{', '.join(str(n) for n in sorted({r['N'] for r in precise}))}, s = {precise[0]['s']:.3g}–"
+            f"{precise[-1]['s']:.3g}, α = {alphas}), " + "; ".join(parts) + f". The {len(z)} deviations have "
+            f"χ² = {sum(v * v for v in z):.1f}: the theory holds to these errors up to s = {precise[-1]['s']:.3g}.")
+    rest = [r for r in rows if r["K"] == 1 and r not in precise]
+    if rest:
+        gap = max(abs(r[f"{q}_theory"] / r[f"{q}_old"] - 1) for r in rest for q in ("T", "msd"))
+        text += (f" The other one-tracer points (N = {', '.join(str(n) for n in sorted({r['N'] for r in rest}))}) are "
+                 f"measured to {100 * min(rel(r, 'T') for r in rest):.1f}–{100 * max(rel(r, 'msd') for r in rest):.1f} %, "
+                 f"where the theory and the rule differ by at most {100 * gap:.1f} %.")
+    return text
 
 
 def run(args):
@@ -393,15 +419,10 @@ def run(args):
                      f"{r['msd_old']:.3f} | {r['msd_old_sigma']:+.1f} |")
     z = [r["T_theory_sigma"] for r in rows] + [r["msd_theory_sigma"] for r in rows]
     zo = [r["T_old_sigma"] for r in rows] + [r["msd_old_sigma"] for r in rows]
-    holds = _holds(rows)
     lines += ["", f"Against the finite-gas theory the {len(z)} comparisons have χ² = {sum(v * v for v in z):.1f} "
               f"(largest |σ| {max(map(abs, z)):.1f}); against the equilibrium rule χ² = {sum(v * v for v in zo):.1f} "
               f"(largest |σ| {max(map(abs, zo)):.1f}).",
-              "", (f"Where it holds: every one-tracer point up to s = {holds:.3g} agrees with the theory's T∞/T_g to "
-                   f"{100 * HOLDS:g} % within 2σ (the errors here are {100 * min(r['T_stderr'] / r['T'] for r in rows):.1f}–"
-                   f"{100 * max(r['T_stderr'] / r['T'] for r in rows):.1f} %, so a 1 % certificate needs errors below "
-                   "0.5 %, which these runs do not reach)." if holds else
-                   "No point agrees to 1 % within 2σ at these errors."),
+              "", where_it_holds(rows),
               "", msd_residuals(rows), "", many_tracers_note(), "", "![finite gases](finite_gas.png)", "",
               *cost_section(rows),
               *guide_section(rows),
