@@ -179,7 +179,9 @@ def figure(measured, path):
         msd, dmsd = pt.series["msd_reduced"], pt.series["msd_reduced_stderr"]
         band(a, t, T, dT, "C0", f"edmd, {pt.counters['trajectories']} trajectories (±1σ)")
         a.errorbar(t, dsmc.series["temperature_ratio"], yerr=dsmc.series["temperature_ratio_stderr"], fmt="s", ms=3,
-                   color="C1", capsize=2, label="DSMC, 10⁵ trajectories")
+                   color="C1", capsize=2, label="DSMC, 10⁵ trajectories (unbounded gas)")
+        a.plot(t, dsmc.series["temperature_ratio"] * finite_gas_factor(pt, "temperature_t", t), "-", color="C1", lw=1.2,
+               label="DSMC × the finite gas (theory.md §5.6)")
         for (name, v), style in zip(m["levels"].items(), (":", "--", "-")):
             a.plot(t, v, style, color="k", lw=1, label=name)
         a.set(xscale="log", xlabel="t*", ylabel="T/T_g", title=f"Fig. 8: tracer temperature, α = {alpha:g}")
@@ -187,7 +189,9 @@ def figure(measured, path):
         b.axhline(1.0, color="k", lw=1, label="Eq. (2.26)")
         band(b, t, msd / eq226, dmsd / eq226, "C0", "edmd (±1σ)")
         b.errorbar(t, dsmc.series["msd_reduced"] / eq226, yerr=dsmc.series["msd_reduced_stderr"] / eq226, fmt="s",
-                   ms=3, color="C1", capsize=2, label="DSMC")
+                   ms=3, color="C1", capsize=2, label="DSMC (unbounded gas)")
+        b.plot(t, dsmc.series["msd_reduced"] * finite_gas_factor(pt, "msd", t) / eq226, "-", color="C1", lw=1.2,
+               label="DSMC × the finite gas")
         b.set(xscale="log", xlabel="t*", ylabel="MSD / Eq. (2.26)",
               title=f"Fig. 7: mean-square displacement, α = {alpha:g}")
         b.legend(fontsize=8)
