@@ -389,7 +389,8 @@ def breakdown(collisions, old=None, n=3025):
     """Counts per collision and wall per collision over cell sizes; the fit of q, b and c. A
     collision predicts 2 particles over 3^d cells, a crossing scans the 3^(d−1) cells of the new
     layer, a stale event predicts 1 particle: with k particles per cell that is
-    k·(2·9 + 3·crossings + 9·stale) pair tests per collision in 2D."""
+    k·(2·9 + 3·crossings + 9·stale) pair tests per collision in 2D (throughput.tests_estimate)."""
+    from granbrown.engines.edmd.throughput import tests_estimate
     trees = [("new", ROOT)] + ([("old", old)] if old else [])
     rows = {name: [] for name, _ in trees}
     print(f"{'phi':>8s} {'per cell':>8s} " + " ".join(
@@ -400,8 +401,8 @@ def breakdown(collisions, old=None, n=3025):
             line = f"{phi:8.5f} {cp:8g} "
             for name, tree in trees:
                 r = timed(tree, n, phi, collisions, cp)
-                k = n / r["cells_per_side"] ** 2
-                r["tests"] = k * (18 + 3 * r["crossings_per_collision"] + 9 * r["stale_per_collision"])
+                r["tests"] = tests_estimate(n, r["cells_per_side"], 2, r["crossings_per_collision"],
+                                            r["stale_per_collision"])     # (an older engine's dict has none)
                 r["us"] = 1e6 * r["wall_s"] / r["collisions"]
                 rows[name].append(r)
                 line += (f"{r['crossings_per_collision']:18.2f} {r['stale_per_collision']:14.2f} {r['tests']:14.1f} "

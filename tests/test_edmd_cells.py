@@ -56,7 +56,7 @@ def test_a_pairs_joint_scan_finds_what_two_scans_find():
                 cells.sync(P, I, F, p, 2, m)
             one = cells.scan(P, I, F, count, -1, i, t, L, 2, m)
             other = cells.scan(P, I, F, count, -1, j, t, L, 2, m)
-            ti, pi, tj, pj = cells.scan_pair(P, I, F, count, i, j, t, L)
+            ti, pi, tj, pj = cells.scan_pair(P, I, F, count, i, j, t, L, m)
             assert (pi, pj) == (one[1], other[1])
             np.testing.assert_allclose([ti, tj], [one[0], other[0]], rtol=1e-12)
             compared += 1

@@ -34,6 +34,7 @@ from analysis.observables import diffusion_coefficient, late_mask
 from ..errors import GranbrownError
 from ..theory import at_epsilon, epsilon
 from ..theory.finite_mass import hcs_temperature_ratio, temperature_ratio_relaxation
+from ..theory.fokker_planck import msd_reduced
 
 #: the plateau (and its error) that every other *_plateau scalar of a point stands or falls with
 MAIN = "temperature_ratio_plateau"
@@ -82,7 +83,6 @@ def point_parameters(p, theory_entry):
 
 def diffusion_fit_bias(p, t_star, initial_ratio):
     """Relative bias of D* fitted to the Fokker–Planck MSD over the late half of these times."""
-    from ..theory.fokker_planck import msd_reduced
     t = np.asarray(t_star, dtype=float)
     mask = late_mask(t)
     return diffusion_coefficient(t, msd_reduced(t, p, initial_ratio), mask, p.dimension) / 0.5 - 1.0
@@ -115,7 +115,7 @@ def screen_diffusion(result, scene, p):
                  <= tolerance), None)
     remedy = f"a run to t* >= {need:.3g} (run.t_star_max) has one" if need else "no run up to t* = 2e4 has one"
     scalars["diffusion_reason"] = (
-        f"no D*: over its window t* >= {min(x for x in t if x >= 0.5 * max(t)):.3g} (the run's last half) the MSD "
+        f"no D*: over its window t* >= {np.asarray(t)[late_mask(t)].min():.3g} (the run's last half) the MSD "
         f"is not yet diffusive: the Fokker-Planck MSD's slope there falls short of D* by {100 * abs(bias):.3g} %, more than "
         + (f"its relative standard error {100 * tolerance:.2g} %" if rel is not None else
            f"{100 * tolerance:g} % (no standard error measured)") + f"; {remedy}")

@@ -42,6 +42,10 @@ PAPER_PROTOCOL = {"N": 3025, "replicas": 501, "T_rel": 0.0246 / 1.1134, "msd_rel
                   "collisions_per_replica": 7.46e8 / 1002}
 
 
+#: the paper's density (nσ² = 1.322×10⁻³)
+PHI = 1.0383e-3
+
+
 def add_arguments(parser):
     parser.add_argument("--replicas", type=int, default=500, help="gases per point (default 500)")
     parser.add_argument("--sizes", nargs="+", default=["60", "100", "200", "400", "1000"], metavar="N[:REPLICAS]",
@@ -146,6 +150,12 @@ def read_rows(path):
         return [{k: int(v) if k in ints else float(v) for k, v in r.items()} for r in csv.DictReader(fh)]
 
 
+def replicas_for(r, q, target):
+    """The replicas that bring row r's relative error on quantity q ("T" or "msd") to `target`,
+    errors scaling as 1/√replicas from the run's own."""
+    return math.ceil(r["replicas"] * (r[f"{q}_stderr"] / r[q] / target) ** 2)
+
+
 def cost_rows(rows, alpha=0.9):
     """What the paper's Fig. 7 precision costs in a smaller gas with the finite-gas theory applied:
     replicas for its relative errors on T∞/T_g and MSD (errors scale as 1/√replicas from each run's
@@ -153,9 +163,7 @@ def cost_rows(rows, alpha=0.9):
     out = []
     ref = PAPER_PROTOCOL
     for r in sorted((r for r in rows if r["K"] == 1 and r["alpha"] == alpha), key=lambda r: -r["N"]):
-        need = r["replicas"] * max((r["T_stderr"] / r["T"] / ref["T_rel"]) ** 2,
-                                   (r["msd_stderr"] / r["msd"] / ref["msd_rel"]) ** 2)
-        replicas = math.ceil(need)
+        replicas = max(replicas_for(r, "T", ref["T_rel"]), replicas_for(r, "msd", ref["msd_rel"]))
         collisions = replicas * r["collisions_per_replica"]
         out.append({"N": r["N"], "s": r["s"], "replicas": replicas, "collisions": collisions,
                     "wall_s": wall_on_two_cores(r["N"], collisions), "measured_rate": r["collisions_per_s"],
@@ -194,10 +202,6 @@ def cost_section(rows, heading="##"):
     return lines + [""]
 
 
-#: the paper's density (nσ² = 1.322×10⁻³)
-PHI = 1.0383e-3
-
-
 def wall_on_two_cores(n, collisions):
     """Seconds of `collisions` gas collisions of N = n disks at the paper's density on 2 cores, at
     the cost model's rate (calibration.rate, the automatic cell size), as `granbrown show` projects."""
@@ -222,7 +226,7 @@ def guide_entry(rows, q, target, alpha=0.9):
         if r["K"] != 1 or r["alpha"] != alpha or abs(r[f"{q}_theory_sigma"]) > 2:
             continue
         rel = r[f"{q}_stderr"] / r[q]
-        replicas = math.ceil(r["replicas"] * (rel / target) ** 2)
+        replicas = replicas_for(r, q, target)
         found.append({"N": r["N"], "s": r["s"], "replicas": replicas,
                       "wall_s": wall_on_two_cores(r["N"], replicas * r["collisions_per_replica"]), "checked": 2 * rel})
     if not found:
@@ -273,6 +277,7 @@ def figure(rows, path):
     marker = {k: next(shapes) for k in sorted({r["K"] for r in rows if r["K"] > 1})}
     for col, (q, label, quantity) in enumerate((("T", "T∞/T_g", "temperature"), ("msd", "MSD(t* = 10)", "msd"))):
         top, bottom = grid[0, col], grid[1, col]
+        old = np.array([finite_gas.equilibrium_share_factor(quantity, v, 1) for v in s])
         for alpha, color in ((0.9, "C0"), (0.8, "C3")):
             rs = sorted((r for r in rows if r["alpha"] == alpha and r["K"] == 1), key=lambda r: r["s"])
             if not rs:
@@ -284,7 +289,6 @@ def figure(rows, path):
             p = theory.at_epsilon(Parameters(2, 0.02, alpha, 0.99), float(np.mean([r["epsilon_measured"] for r in rs])))
             curve = np.array([finite_gas.correction(quantity, p, v, 1) if q == "T" else
                               finite_gas.correction(quantity, p, v, 1, [10.0])[0] for v in s])
-            old = np.array([finite_gas.equilibrium_share_factor(quantity, v, 1) for v in s])
             top.plot(s, curve, "-", color=color, lw=1.2, label=f"finite-gas theory, α = {alpha:g} (mean ε of its runs)")
             theory_at_runs = np.array([r[f"{q}_theory"] for r in rs])
             bottom.errorbar(x * (1.02 if alpha == 0.8 else 1.0), [r[q] for r in rs] / theory_at_runs - 1,
@@ -300,7 +304,7 @@ def figure(rows, path):
             top.plot([r["s"]], [th / ref], "x", color="C2", ms=8, mew=2)
             bottom.errorbar([r["s"]], [r[q] / th - 1], yerr=[r[f"{q}_stderr"] / th], fmt=marker[r["K"]], ms=5,
                             capsize=3, color="C2", label=f"edmd, {tag}")
-        top.plot(s, [finite_gas.equilibrium_share_factor(quantity, v, 1) for v in s], "k--", lw=1,
+        top.plot(s, old, "k--", lw=1,
                  label="equilibrium rule (1 − s)" + ("" if q == "T" else "²"))
         if marker:
             top.plot([], [], "x", color="C2", ms=8, mew=2, label="finite-gas theory at K > 1")
@@ -322,10 +326,16 @@ def figure(rows, path):
     plt.close(fig)
 
 
-def _weighted(rows, q):
-    """Weighted mean and standard error of measured ÷ finite-gas theory − 1 over rows."""
+def _residuals(rows, q):
+    """(measured ÷ finite-gas theory − 1, its inverse variance) of each row."""
     y = np.array([r[q] / r[f"{q}_theory"] - 1 for r in rows])
     w = np.array([(r[f"{q}_theory"] / r[f"{q}_stderr"]) ** 2 for r in rows])
+    return y, w
+
+
+def _weighted(rows, q):
+    """Weighted mean and standard error of measured ÷ finite-gas theory − 1 over rows."""
+    y, w = _residuals(rows, q)
     return float(np.sum(w * y) / np.sum(w)), float(np.sum(w) ** -0.5)
 
 
@@ -343,8 +353,7 @@ def msd_residuals(rows):
     m, e = _weighted(one, "msd")
     left = m - MSD_O_DELTA
     x = np.array([r["s"] for r in one])
-    y = np.array([r["msd"] / r["msd_theory"] - 1 for r in one])
-    w = np.array([(r["msd_theory"] / r["msd_stderr"]) ** 2 for r in one])
+    y, w = _residuals(one, "msd")
     (slope, _), cov = np.polyfit(x, y, 1, w=np.sqrt(w), cov="unscaled")
     ds = float(np.sqrt(cov[0, 0]))
     alphas = " and ".join(f"{a:g}" for a in sorted({r["alpha"] for r in one}, reverse=True))
@@ -436,7 +445,7 @@ def many_tracers_note():
     the equilibrium rule differ by little: both factors, from the theory."""
     parts = []
     for alpha, k in ((0.9, 150), (0.8, 75)):
-        p = theory.at_epsilon(Parameters(2, 0.02, alpha, 0.99, solid_fraction=1.0383e-3), 0.2)
+        p = theory.at_epsilon(Parameters(2, 0.02, alpha, 0.99, solid_fraction=PHI), 0.2)
         share = finite_gas.momentum_share(0.02, 3025, k)
         parts.append(f"K = {k} (s = {share:.4f}): T∞/T_g ×{finite_gas.correction('temperature', p, share, k):.5f} "
                      f"(the rule ×{finite_gas.equilibrium_share_factor('temperature', share, k):.5f}), MSD(t* = 8.3) "

@@ -349,11 +349,10 @@ def _nearest_image(offset, x, m, L):
 
 
 @event_kernel()
-def scan_pair(P, I, F, count, i, j, t, L):
+def scan_pair(P, I, F, count, i, j, t, L, m):
     """scan for i and for j (d = 2, both updated at t, grid at least 3 cells wide) in one sweep
     over the union of their 3 × 3 neighbourhoods: a cell in both is read once for the two.
     Returns (time, partner) for i, then for j."""
-    m = int(math.sqrt(count.shape[0]) + 0.5)
     cx, cy = I[i, CELL], I[i, CELL + 1]
     ox, jx = _nearest_image(I[j, CELL] - cx, P[j, X], m, L)       # j's cell and position seen from i's
     oy, jy = _nearest_image(I[j, CELL + 1] - cy, P[j, X + 1], m, L)

@@ -121,7 +121,7 @@ def predict_pair(P, Q, I, F, count, i, j, t, prm, ip):
     if ip[I_D] != 2 or ip[I_M] < 3:
         return (predict(P, Q, I, F, count, i, t, prm, ip),
                 predict(P, Q, I, F, count, j, t, prm, ip))
-    ti, pi, tj, pj = cells.scan_pair(P, I, F, count, i, j, t, prm[P_L])
+    ti, pi, tj, pj = cells.scan_pair(P, I, F, count, i, j, t, prm[P_L], ip[I_M])
     Q[i, CT], I[i, CJ] = ti, pi
     I[i, CC] = I[pi, CNT] if pi >= 0 else 0
     Q[j, CT], I[j, CJ] = tj, pj

@@ -17,11 +17,17 @@ def gas_setup(n, phi, cell_particles, d=2, alpha_g=0.99):
                        cell_particles=cell_particles, max_events=10**12), nu
 
 
-def throughput(n, phi, collisions, cell_particles, d=2, alpha_g=0.99):
-    """Time `collisions` collisions after a short warm-up; a dict of the figures. Pair tests per
-    collision are estimated from the mean occupancy k of a cell: k·(2·3^d + 3^(d−1)·crossings +
+def tests_estimate(n, cells_per_side, d, crossings_per, stale_per):
+    """Pair tests per collision from the mean occupancy k of a cell: k·(2·3^d + 3^(d−1)·crossings +
     3^d·stale) (a collision scans both partners' 3^d cells, a crossing its new layer, a stale
     event its owner's cells)."""
+    k = n / cells_per_side**d
+    return k * (2 * 3**d + 3 ** (d - 1) * crossings_per + 3**d * stale_per)
+
+
+def throughput(n, phi, collisions, cell_particles, d=2, alpha_g=0.99):
+    """Time `collisions` collisions after a short warm-up; a dict of the figures (pair tests
+    estimated: tests_estimate)."""
     su, nu = gas_setup(n, phi, cell_particles, d, alpha_g)
     start = time.perf_counter()
     S, g, c, prm, ip = R.new_gas(su, 1)
@@ -35,10 +41,9 @@ def throughput(n, phi, collisions, cell_particles, d=2, alpha_g=0.99):
     wall = time.perf_counter() - start
     done = int(c[K.C_COLLISIONS]) - first
     crossings_per, stale_per = (int(c[K.C_CROSSINGS]) - crossings) / done, (int(c[K.C_STALE]) - stale) / done
-    k = n / int(ip[K.I_M]) ** d
     return {"N": n, "phi": phi, "cell_particles": cell_particles, "cells_per_side": int(ip[K.I_M]),
             "collisions": done, "wall_s": wall, "collisions_per_s": done / wall,
             "events_per_collision": (int(c[K.C_EVENTS]) - events) / done,
             "crossings_per_collision": crossings_per, "stale_per_collision": stale_per,
-            "tests_per_collision": k * (2 * 3**d + 3 ** (d - 1) * crossings_per + 3**d * stale_per),
+            "tests_per_collision": tests_estimate(n, int(ip[K.I_M]), d, crossings_per, stale_per),
             "bytes_per_particle": sum(a.nbytes for a in S) / n, "setup_s": setup_s}
