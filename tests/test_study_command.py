@@ -57,6 +57,7 @@ def test_study_options_become_the_namespace_run_takes():
     args = studies.arguments("beyond", out="somewhere", trajectories=12)
     assert (args.out, args.runs, args.trajectories) == ("somewhere", studies.DEFAULT_RUNS, 12)
     assert studies.arguments("accuracy-cost").engines == "all"
+    assert studies.parser_for("accuracy-cost").parse_args(["--engines", "edmd"]).engines == "edmd"
     with pytest.raises(TypeError, match="no option"):
         studies.arguments("beyond", gas_replicas=3)
 

@@ -1,6 +1,6 @@
 """Accuracy against wall time for every engine and knob (issue 11 §2): docs/accuracy_cost.md.
 
-    granbrown study accuracy-cost --out docs/ [--quick] [--engines md]
+    granbrown study accuracy-cost --out docs/ [--quick] [--engines dsmc|edmd|md]
 
 Every point is a run measured here, kept in RUNS/accuracy_cost/<tag>/ (a finished run is
 read back, an unfinished one is rerun from scratch so that its wall time is whole).
@@ -64,12 +64,13 @@ REFERENCE_TRAJECTORIES = 2_000_000
 TARGETS = {"T": (3e-2, 1e-2, 3e-3, 1e-3), "D": (3e-2, 1e-2, 3e-3)}
 EDMD_ANCHOR = "edmd, N = 3025, K = 150 (replicas)"
 MPIEXEC = Path(sys.executable).parent / "mpiexec"
+ENGINES = ("dsmc", "edmd", "md")             # the page's order
 
 
 def add_arguments(parser):
     parser.add_argument("--quick", action="store_true", help="a small sweep (minutes) that checks the page's machinery")
-    parser.add_argument("--engines", choices=("all", "md"), default="all",
-                        help="md: rerun the md rows alone and read the others back from OUT/accuracy_cost.csv")
+    parser.add_argument("--engines", choices=("all", *ENGINES), default="all",
+                        help="one engine: rerun its rows alone and read the others back from OUT/accuracy_cost.csv")
 
 
 @dataclass
@@ -417,8 +418,8 @@ def write_page(out, rows, bl, cases_meta, command):
              f"({100 * (bl['D_maxwell'] / bl_D - 1):+.2f} ± {100 * bl['dD'] / bl_D:.2f} %), Fokker–Planck "
              f"{bl['D_fp']:.5f} ({100 * (bl['D_fp'] / bl_D - 1):+.2f} %). The closed form costs milliseconds.",
              "- edmd measures its own cooling rate ε (more tracers cool the gas faster); its reference is the "
-             "finite-Δ theory at the measured ε times the ratio above, and the finite-gas momentum share M/M_tot is "
-             "divided out (T by 1 − M/M_tot, D* by its square; docs/beyond_boltzmann.md).",
+             "finite-Δ theory at the measured ε times the ratio above, times the finite-gas theory of its own N and K "
+             "(docs/theory.md §5.6, measured in docs/finite_gas.md).",
              "- **md**, on a small system where LAMMPS runs in seconds (N = 300, φ = 0.05, Δ = 0.2, α = 0.8, α_g = 0.95, "
              f"2 tracers per gas, t* ≤ 8; baseline 2 % peak overlap, 20 steps per contact, rescaled HCS, {MD_REPLICAS} "
              f"replicas): exact hard disks (edmd) at the same point with the same N and tracers, "
@@ -493,27 +494,28 @@ def run(args):
     ref_res = run_case(reference, runs)
     refs = {"bl": {**bl_reference(ref_res), "n": ref_res.points[0].counters["trajectories"],
                    "wall": wall_time(ref_res)}}
+    rerun = ENGINES if args.engines == "all" else (args.engines,)
     md, md_refs = md_cases(args.quick)
-    for case in md_refs:
-        refs[case.tag] = run_case(case, runs)
-    rows, cases = [], md
-    if args.engines == "all":
-        cases = dsmc_cases(args.quick) + edmd_cases(args.quick) + md
-    else:                                           # the other engines' rows as the page has them
-        rows = [r for r in read_rows(out / "accuracy_cost.csv") if r["engine"] != "md"]
+    if "md" in rerun:
+        for case in md_refs:
+            refs[case.tag] = run_case(case, runs)
+    rows = [] if args.engines == "all" else [      # the other engines' rows as the page has them
+        r for r in read_rows(out / "accuracy_cost.csv") if r["engine"] not in rerun]
+    cases = [c for c in dsmc_cases(args.quick) + edmd_cases(args.quick) + md if c.engine in rerun]
     for case in cases:
         r = row(case, run_case(case, runs), refs)
         rows.append(r)
         print(f"{r['family']:44s} {r['setting']:>8s} {r['wall_s']:8.1f} s  T {100 * r['T_rel_error']:+.3f} ± "
               f"{100 * r['T_rel_stderr']:.3f} %  D* {100 * r['D_rel_error']:+.2f} ± {100 * r['D_rel_stderr']:.2f} %",
               flush=True)
-    production = kept_production(args.runs) if args.engines == "all" else None
-    if production is None and args.engines == "all" and (Path(args.runs) / PRODUCTION / "results.json").is_file():
+    production = kept_production(args.runs) if "edmd" in rerun else None
+    if production is None and "edmd" in rerun and (Path(args.runs) / PRODUCTION / "results.json").is_file():
         print(f"  not read back: {Path(args.runs) / PRODUCTION} holds a many-tracers run of other settings", flush=True)
     if production is not None:                      # the 10^5-trajectory production, if it was run here
         case = Case("edmd", EDMD_ANCHOR, f"R={production.points[0].counters['replicas']}", {"name": "many_tracers"},
                     "bl")
         rows.append(row(case, production, refs))
+    rows.sort(key=lambda r: ENGINES.index(r["engine"]))
     write_rows(rows, out / "accuracy_cost.csv")
     bl = refs["bl"]
     floor = {"T": bl["dT"] / bl["T"], "D": bl["dD"] / bl["D"]}
@@ -536,13 +538,14 @@ def run(args):
                   + ", ".join(f"{r} replicas at {o:g} σ" for o, r in MD_RESOLVED)
                   + f" (20 steps per contact), against edmd at the same N and K "
                   f"({MD_RESOLVED_GAS['tracers']} tracers, 1600 replicas). Every md replica gives its tracers' momentum "
-                  "to the gas (total momentum zero to round-off, checked); the finite-gas momentum share, the same in "
-                  "md and edmd, is divided out of both. `python scripts/fidelity_bias_md.py` measures the bias through "
+                  "to the gas (total momentum zero to round-off, checked); md and edmd share one finite gas, so the "
+                  "two are compared as measured. `python scripts/fidelity_bias_md.py` measures the bias through "
                   "the gas's cooling and collision rates, and `python scripts/soft_contact_bias.py` against exact hard "
                   "disks."}
     command = study_command(NAME, *(["--quick"] if args.quick else []))
     if args.engines != "all":
-        meta["md"] += (f" The md rows were regenerated alone (`{command} --engines md`); the dsmc and edmd rows are "
-                       "read back from the CSV of the full run.")
+        others = " and ".join(e for e in ENGINES if e not in rerun)
+        meta[args.engines] += (f" The {args.engines} rows were regenerated alone (`{command} --engines {args.engines}`"
+                               f", {made_from(out)[5:-1]}); the {others} rows are read back from the page's CSV.")
     write_page(out, rows, bl, meta, command)
     print(f"wrote {out / 'accuracy_cost.md'}, its CSV and three figures")

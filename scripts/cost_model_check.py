@@ -1,0 +1,94 @@
+"""The measured column of docs/cost_model.md: the cost model's projection of wall time and
+standard errors against what runs of the named scenes did, on this machine.
+
+    python scripts/cost_model_check.py [--runs DIR] [--paper-runs runs/paper] [--skip-md]
+
+Each scene is run alone (run one instance of this script on an otherwise idle machine: wall
+times are what it compares) and kept in --runs, so a second call prints the table again from
+the kept runs. With --paper-runs, the runs `granbrown study paper` kept (fig1–fig7) are read
+from there instead of being run again. It prints the two Markdown tables of the page.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from granbrown.api import kept_results, load_scene, run_scene
+from granbrown.projection import duration
+
+#: (label, scene, overrides); fig1–fig7 are the paper study's runs when --paper-runs has them
+SCENES = [
+    ("`default`", "default", ()),
+    *[(f"`fig{k}`", f"fig{k}", ()) for k in range(1, 7)],
+    ("`fig7-dsmc`", "fig7-dsmc", ()),
+    ("`fig7` (edmd, 501 × 1 tracer, α = 0.9 and 0.8)", "fig7", ()),
+    ("edmd, 500 gases of 100 disks × 1 tracer (docs/finite_gas.md)", "fig7",
+     ("system.alpha=0.9", "edmd.gas_particles=100", "edmd.replicas=500")),
+    ("edmd, 8 gases × 150 tracers (the many-tracers pilot)", "fig7",
+     ("system.alpha=0.9", "edmd.tracers=150", "edmd.replicas=8")),
+    ("`fig8-md`", "fig8-md", ()),
+    ("`fig7-md`", "fig7-md", ()),
+]
+ERRORS = {"temperature_ratio_plateau": "T∞/T_g", "msd_final": "MSD(t*max)"}
+
+
+def folder_of(runs, paper_runs, scene, overrides):
+    if paper_runs and not overrides and (Path(paper_runs) / scene).is_dir():
+        return Path(paper_runs) / scene
+    tag = "_".join([scene, *(o.split("=")[0].split(".")[-1] + o.split("=")[1] for o in overrides)])
+    return Path(runs) / tag
+
+
+def measured(label, scene_name, overrides, runs, paper_runs, skip_md):
+    scene = load_scene(scene_name, overrides)
+    if skip_md and scene.engine == "md":
+        return None
+    folder = folder_of(runs, paper_runs, scene_name, overrides)
+    res = kept_results(scene, folder)
+    if res is None:
+        print(f"running {label} into {folder} ...", flush=True)
+        res = run_scene(scene, out=folder, progress=False, report=False, store=False)
+    return res
+
+
+def rows(label, res):
+    """The table rows of one run: its errors, expected against measured, and its wall time."""
+    cost = res.data["cost"]
+    errors = []
+    for k, (pt, proj) in enumerate(zip(res.points, cost["points"])):
+        for key, name in ERRORS.items():
+            if key in pt.scalars and key in proj["expected_stderr"]:
+                errors.append((k, name, proj["expected_stderr"][key], pt.scalar(key)[1]))
+    collisions = [(proj["work"], pt.counters.get("collisions", math.nan))
+                  for pt, proj in zip(res.points, cost["points"]) if proj["unit"] == "collisions"]
+    return errors, collisions, cost
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", default="runs/cost_model")
+    ap.add_argument("--paper-runs", default=None, help="the runs `granbrown study paper` kept (its --runs)")
+    ap.add_argument("--skip-md", action="store_true", help="leave out the LAMMPS scenes")
+    args = ap.parse_args(argv)
+    errs, walls = [], []
+    for label, name, overrides in SCENES:
+        res = measured(label, name, overrides, args.runs, args.paper_runs, args.skip_md)
+        if res is None:
+            continue
+        errors, collisions, cost = rows(label, res)
+        for k, q, expected, got in errors:
+            errs.append(f"| {label}, point {k + 1} | {q} stderr | {expected:.3g} | {got:.3g} |")
+        for k, (expected, got) in enumerate(collisions):
+            errs.append(f"| {label}, point {k + 1} | collisions | {expected:.4g} | {got:.4g} |")
+        if cost.get("resumed"):
+            walls.append(f"| {label} | — | resumed: not comparable |")
+        else:
+            walls.append(f"| {label} | {duration(cost['projected_wall_s'])} | {duration(cost['actual_wall_s'])} "
+                         f"(×{cost['actual_wall_s'] / cost['projected_wall_s']:.2f}) |")
+    print("\n| run | quantity | expected | measured |\n|---|---|---|---|\n" + "\n".join(errs))
+    print("\n| scene | projected | actual |\n|---|---|---|\n" + "\n".join(walls))
+
+
+if __name__ == "__main__":
+    main()
