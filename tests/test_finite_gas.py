@@ -162,3 +162,11 @@ def test_sigma_lines_of_a_finite_gas_are_against_its_own_level():
     dsmc = {**md, "scalars": {"temperature_ratio_plateau": 1.17, "temperature_ratio_plateau_stderr": 0.002}}
     assert [r[2] for r in comparison_rows({"points": [dsmc]})] == ["temperature_ratio_sonine", "temperature_ratio_maxwell",
                                                                     "temperature_ratio_fp"]
+
+
+def test_the_plan_says_the_finite_gas_theory_is_unchecked_in_3d():
+    from granbrown.api import load_scene, prepare
+    for d, noted in ((2, False), (3, True)):
+        s = load_scene("fig7", ["system.alpha=0.9", f"system.dimension={d}", "edmd.gas_particles=400"])
+        text = str(prepare(s, store=False).plan.as_dict())
+        assert ("checked with hard disks (d = 2) only" in text) == noted
