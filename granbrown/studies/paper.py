@@ -30,8 +30,9 @@ from ..engines.gas_tracers import finite_gas_factor
 from ..report.markdown import FINITE_GAS_QUANTITY, SERIES_THEORY, point_parameters, result_notes
 from ..report.paper_figures import PAPER_FIGURES, time_in_mean_free_times
 from ..results import json_safe
+from ..theory import finite_gas
 from .common import command, prepare, write_page
-from .many_tracers import point_for
+from .many_tracers import SCENE as MANY_TRACERS_SCENE, point_for
 
 NAME = "paper"
 DEFAULT_RUNS = "runs/paper"
@@ -497,8 +498,9 @@ def beyond_section(out, fig7, fig8, small):
     lines += [f"The same point as Figs. 7 and 8 by edmd with 10⁵ tracer trajectories: the many-tracers study "
               f"([many_tracers.md](many_tracers.md); {runs}: the gas restitution raised to compensate for the "
               f"tracers' extra cooling; its table [{path.name}]({path.name})). Each comparison is at the ε that run "
-              "measured (the theory's curves below are drawn there); the edmd values are as measured, and the "
-              "many-tracers table compares them with the DSMC of the unbounded gas.", ""]
+              "measured (the theory's curves below are drawn there, for the unbounded gas); the edmd values are as "
+              "measured, and the tables compare them with the DSMC and the theory times the finite-gas theory of "
+              "their gas (docs/theory.md §5.6), as the many-tracers page does.", ""]
     pngs = []
     for alpha, cols in sorted(groups.items(), reverse=True):
         p0 = api.load_scene("fig7").points()[0].replace(alpha=alpha)
@@ -514,7 +516,7 @@ def beyond_section(out, fig7, fig8, small):
                                       f"edmd, d=2, Δ=0.02, α={alpha:g}, α_g compensated, measured ε={eps:.4f}")
             pngs.append(png)
             lines += [f"![Fig. {fig_no} at 10⁵ trajectories, α = {alpha:g}]({png.name})", ""]
-        lines += _beyond_table(cols, alpha, eps)
+        lines += _beyond_table(cols, alpha, p)
         lines += [""] + _beyond_errors(cols, alpha, fig7, fig8, small) + [""]
     if not any(math.isclose(a, 0.8) for a in groups):
         lines += ["**Not run yet:** α = 0.8 at 10⁵ trajectories (no α = 0.8 rows in "
@@ -522,21 +524,30 @@ def beyond_section(out, fig7, fig8, small):
     return lines, pngs
 
 
-def _beyond_table(cols, alpha, eps):
-    t = cols["t_star"]
+def _beyond_table(cols, alpha, p):
+    """The many-tracers run against the DSMC and the theory, each times the finite-gas theory of
+    the run's gas (theory.md §5.6: the DSMC and the theory are of an unbounded gas)."""
+    t, run = cols["t_star"], point_for(alpha)
+    gas = api.load_scene(MANY_TRACERS_SCENE).options["gas_particles"]
+    share = finite_gas.momentum_share(p.mass_ratio, gas, run.tracers)
+    f_T = finite_gas.correction("temperature_t", p, share, run.tracers, t)
+    f_msd = finite_gas.correction("msd", p, share, run.tracers, t)
     rows = []
     for i in _nearest(t, TABLE_TIMES):
         T, eT = cols["edmd_T_over_Tg"][i], cols["edmd_T_stderr"][i]
-        Td, eTd = cols["dsmc_T_over_Tg"][i], cols["dsmc_T_stderr"][i]
-        fp, son = cols["theory_FP_(2.21)"][i], cols["theory_finite_Δ_Sonine"][i]
-        m, em, md, emd, m_fp = (cols["edmd_msd"][i], cols["edmd_msd_stderr"][i], cols["dsmc_msd"][i],
-                                cols["dsmc_msd_stderr"][i], cols["msd_eq_2_26"][i])
+        Td, eTd = cols["dsmc_T_over_Tg"][i] * f_T[i], cols["dsmc_T_stderr"][i] * f_T[i]
+        fp, son = cols["theory_FP_(2.21)"][i] * f_T[i], cols["theory_finite_Δ_Sonine"][i] * f_T[i]
+        m, em = cols["edmd_msd"][i], cols["edmd_msd_stderr"][i]
+        md, emd, m_fp = (cols["dsmc_msd"][i] * f_msd[i], cols["dsmc_msd_stderr"][i] * f_msd[i],
+                         cols["msd_eq_2_26"][i] * f_msd[i])
         rows.append([f"{t[i]:.3g}", pm(T, eT), pm(Td, eTd), sig((T - Td) / math.hypot(eT, eTd)), num(fp),
                      sig((T - fp) / eT), num(son), sig((T - son) / eT), pm(m, em), pm(md, emd),
                      sig((m - md) / math.hypot(em, emd)), num(m_fp), sig((m - m_fp) / em)])
     header = ["t*", "T/T_g edmd", "DSMC", "edmd−DSMC (σ)", "FP Eq. (2.23)", "(σ)", "finite-Δ Sonine", "(σ)",
               "l*² edmd", "DSMC", "edmd−DSMC (σ)", "FP Eq. (2.26)", "(σ)"]
-    return [f"α = {alpha:g}, measured ε = {eps:.5f} (DSMC at the same ε):", ""] + _md_table(header, rows)
+    return [f"α = {alpha:g}, measured ε = {theory.epsilon(p):.5f}; {run.tracers} tracers in {gas} disks, "
+            f"s = {share:.4f}: the DSMC (at the same ε) and the theory times the finite-gas theory, which puts "
+            f"×{f_T[-1]:.4f} on T/T_g and ×{f_msd[-1]:.4f} on l*² at t* = {t[-1]:.3g}:", ""] + _md_table(header, rows)
 
 
 def _beyond_errors(cols, alpha, fig7, fig8, small):
@@ -596,6 +607,9 @@ def figure_section(fig, res, png, table, folder, overrides, store):
               f"{res.engine}, {len(res.points)} point(s)).", ""]
     if fig.number == 3:
         lines += [fig3_note(data), ""]
+    finite = finite_gas_note(data)
+    if finite:
+        lines += [finite, ""]
     lines += ["Agreement (deviation = (simulation − theory)/standard error; the times of one run share trajectories, "
               "so neighbouring rows are correlated):", ""] + table.lines + [""]
     if fig.number == 6:
@@ -605,6 +619,28 @@ def figure_section(fig, res, png, table, folder, overrides, store):
     if notes:
         lines += ["Notes from the run:", ""] + [f"- {n}" for n in notes] + [""]
     return lines
+
+
+def finite_gas_note(data):
+    """For an MD run: the finite gas its tables are compared at (theory.md §5.6), with the factors
+    that theory puts on the unbounded gas's levels; "" for a run without a finite gas."""
+    parts = []
+    for pt in data["points"]:
+        share = pt["scalars"].get("momentum_share")
+        if not share:
+            continue
+        t = pt["series"].get("t_star") or [math.nan]
+        msd = finite_gas_factor(pt, "msd", [t[-1]])[0]
+        parts.append(f"{point_label(pt, data['points'])}: s = {share:.4f}, T∞/T_g ×{finite_gas_factor(pt, 'temperature'):.4f}, "
+                     f"MSD(t* = {t[-1]:.3g}) ×{msd:.4f}")
+    if not parts:
+        return ""
+    e = data["scene"][data["scene"]["engine"]]
+    bodies = "disks" if data["scene"]["system"].get("dimension", 2) == 2 else "spheres"
+    return (f"- **Its finite gas:** {e['gas_particles']} {bodies} with {e['tracers']} tracer(s) each and total momentum "
+            "zero. Every theory value in the table below is the theory of that finite gas at the ε the run measured "
+            "(docs/theory.md §5.6; the figure's dash-dot curve), which multiplies the unbounded gas's by: "
+            + "; ".join(parts) + ".")
 
 
 def _summary_row(fig, res, table):
