@@ -31,3 +31,11 @@ def test_below_every_check_the_guide_shows_the_best_checked_setting():
 def test_guide_says_when_every_setting_is_biased():
     (engine, setting, cost, _), = guide([_row("md", "soft", 5.0, 0.2, 0.01)], "T", 0.01)
     assert engine == "md" and "no setting" in setting and math.isnan(cost)
+
+
+def test_the_md_guide_row_says_when_a_target_needs_more_replicas_than_a_run_holds():
+    from granbrown.studies.accuracy_cost import md_paper_projection
+    setting, wall = md_paper_projection("T", 1e-3)          # 9e4 replicas: beyond one run
+    assert math.isnan(wall) and "refused" in setting and "29999" in setting
+    setting, wall = md_paper_projection("T", 3e-2)
+    assert math.isfinite(wall) and wall > 0 and "refused" not in setting

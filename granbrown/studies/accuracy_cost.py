@@ -34,6 +34,7 @@ from ..api import kept_results, load_scene, run_scene
 from ..projection import duration, project_scene
 from ..engines.base import replicas_at_once
 from ..engines.gas_tracers import finite_gas_factor
+from ..errors import SceneError
 from ..results import Results, write_rows
 from .common import made_from, command as study_command, plt
 from .many_tracers import PRODUCTION, kept_production
@@ -393,11 +394,17 @@ def summary(rows, engine):
 
 
 def md_paper_projection(q, target):
-    """The cost model's wall time for fig7-md-paper (α = 0.9) at the target error."""
+    """(setting, wall) of the cost model for fig7-md-paper (α = 0.9) at the target error; wall nan
+    where the target needs more replicas than one run holds (the setting then says so)."""
     name = {"T": "temperature_ratio_plateau", "D": "reduced_diffusion"}[q]
-    scene = load_scene("fig7-md-paper", ["system.alpha=0.9", f"run.target_error={target}", f"run.target_quantity={name}",
-                                         'observe.quantities=["temperature_ratio", "msd", "diffusion"]'])
-    return project_scene(scene)[0].wall_s          # load_scene resolved the target
+    setting = "cost model: fig7-md-paper, α = 0.9 (`granbrown show`)"
+    try:
+        scene = load_scene("fig7-md-paper", ["system.alpha=0.9", f"run.target_error={target}",
+                                             f"run.target_quantity={name}",
+                                             'observe.quantities=["temperature_ratio", "msd", "diffusion"]'])
+    except SceneError as e:                         # the replicas the target needs do not fit in one run
+        return f"{setting}: refused, {str(e).split('; ')[0]}", math.nan
+    return setting, project_scene(scene)[0].wall_s  # load_scene resolved the target
 
 
 def write_page(out, rows, bl, cases_meta, command):
@@ -470,8 +477,7 @@ def write_page(out, rows, bl, cases_meta, command):
                 entries.append(("edmd, small gas", f"N = {small_gas['N']}, one tracer, finite-gas theory "
                                 f"(finite_gas.md): R={small_gas['replicas']}", small_gas["wall_s"],
                                 small_gas["checked"]))
-            entries.append(("md at the paper's point", "cost model: fig7-md-paper, α = 0.9 (`granbrown show`)",
-                            md_paper_projection(q, t), math.nan))
+            entries.append(("md at the paper's point", *md_paper_projection(q, t), math.nan))
             fastest = min((e for e in entries if math.isfinite(e[2]) and not e[0].startswith("md at")
                            and not (math.isfinite(e[3]) and e[3] > t)), key=lambda e: e[2], default=None)
             for e in entries:
