@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 
 from granbrown.api import kept_results, load_scene, run_scene
+from granbrown.error_model import expected_errors
 from granbrown.projection import duration
 
 #: (label, scene, overrides); fig1–fig7 are the paper study's runs when --paper-runs has them
@@ -49,17 +50,23 @@ def measured(label, scene_name, overrides, runs, paper_runs, skip_md):
     if res is None:
         print(f"running {label} into {folder} ...", flush=True)
         res = run_scene(scene, out=folder, progress=False, report=False, store=False)
-    return res
+    return scene, res
 
 
-def rows(label, res):
-    """The table rows of one run: its errors, expected against measured, and its wall time."""
+def rows(scene, res):
+    """The table rows of one run: its errors, expected (by this checkout's error model) against
+    measured, and its collisions and wall time, projected (as recorded before the run) and actual."""
     cost = res.data["cost"]
     errors = []
-    for k, (pt, proj) in enumerate(zip(res.points, cost["points"])):
+    for k, (p, pt) in enumerate(zip(scene.points(), res.points)):
+        expected = {name: e for name, (e, _) in expected_errors(scene, p, pt.counters["trajectories"]).items()}
         for key, name in ERRORS.items():
-            if key in pt.scalars and key in proj["expected_stderr"]:
-                errors.append((k, name, proj["expected_stderr"][key], pt.scalar(key)[1]))
+            if key not in expected:
+                continue
+            if key in pt.scalars:
+                errors.append((k, name, expected[key], pt.scalar(key)[1]))
+            elif key == "msd_final" and pt.series.get("msd_reduced_stderr") is not None:   # its last time
+                errors.append((k, name, expected[key], pt.series["msd_reduced_stderr"][-1]))
     collisions = [(proj["work"], pt.counters.get("collisions", math.nan))
                   for pt, proj in zip(res.points, cost["points"]) if proj["unit"] == "collisions"]
     return errors, collisions, cost
@@ -73,10 +80,11 @@ def main(argv=None):
     args = ap.parse_args(argv)
     errs, walls = [], []
     for label, name, overrides in SCENES:
-        res = measured(label, name, overrides, args.runs, args.paper_runs, args.skip_md)
-        if res is None:
+        got = measured(label, name, overrides, args.runs, args.paper_runs, args.skip_md)
+        if got is None:
             continue
-        errors, collisions, cost = rows(label, res)
+        scene, res = got
+        errors, collisions, cost = rows(scene, res)
         for k, q, expected, got in errors:
             errs.append(f"| {label}, point {k + 1} | {q} stderr | {expected:.3g} | {got:.3g} |")
         for k, (expected, got) in enumerate(collisions):
