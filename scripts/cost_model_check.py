@@ -34,9 +34,7 @@ SCENES = [
 ERRORS = {"temperature_ratio_plateau": "T∞/T_g", "msd_final": "MSD(t*max)"}
 
 
-def folder_of(runs, paper_runs, scene, overrides):
-    if paper_runs and not overrides and (Path(paper_runs) / scene).is_dir():
-        return Path(paper_runs) / scene
+def folder_of(runs, scene, overrides):
     tag = "_".join([scene, *(o.split("=")[0].split(".")[-1] + o.split("=")[1] for o in overrides)])
     return Path(runs) / tag
 
@@ -45,7 +43,11 @@ def measured(label, scene_name, overrides, runs, paper_runs, skip_md):
     scene = load_scene(scene_name, overrides)
     if skip_md and scene.engine == "md":
         return None
-    folder = folder_of(runs, paper_runs, scene_name, overrides)
+    if paper_runs and not overrides:            # the paper study's run, if it is one of this very scene
+        res = kept_results(scene, Path(paper_runs) / scene_name)
+        if res is not None:
+            return scene, res
+    folder = folder_of(runs, scene_name, overrides)     # never the paper study's folder: its runs stay
     res = kept_results(scene, folder)
     if res is None:
         print(f"running {label} into {folder} ...", flush=True)
@@ -68,7 +70,7 @@ def rows(scene, res):
             elif key == "msd_final" and pt.series.get("msd_reduced_stderr") is not None:   # its last time
                 errors.append((k, name, expected[key], pt.series["msd_reduced_stderr"][-1]))
     collisions = [(proj["work"], pt.counters.get("collisions", math.nan))
-                  for pt, proj in zip(res.points, cost["points"]) if proj["unit"] == "collisions"]
+                  for pt, proj in zip(res.points, cost["points"]) if proj["unit"] == "collisions" and not proj.get("reused")]
     return errors, collisions, cost
 
 
@@ -89,8 +91,10 @@ def main(argv=None):
             errs.append(f"| {label}, point {k + 1} | {q} stderr | {expected:.3g} | {got:.3g} |")
         for k, (expected, got) in enumerate(collisions):
             errs.append(f"| {label}, point {k + 1} | collisions | {expected:.4g} | {got:.4g} |")
-        if cost.get("resumed"):
-            walls.append(f"| {label} | — | resumed: not comparable |")
+        reused = any(pt.get("reused") for pt in cost["points"])
+        if cost.get("resumed") or reused or not cost.get("projected_wall_s"):
+            why = "resumed" if cost.get("resumed") else "read back from the run store" if reused else "no projection"
+            walls.append(f"| {label} | — | {why}: not comparable |")
         else:
             walls.append(f"| {label} | {duration(cost['projected_wall_s'])} | {duration(cost['actual_wall_s'])} "
                          f"(×{cost['actual_wall_s'] / cost['projected_wall_s']:.2f}) |")
