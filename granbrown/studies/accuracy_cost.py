@@ -200,11 +200,22 @@ def run_case(case: Case, runs: Path) -> Results:
 def read_rows(path):
     """The rows of a CSV this study wrote, numbers as floats (trajectories as ints)."""
     def value(k, v):
-        if k in ("engine", "family", "setting", "tag"):
+        if k in ("engine", "family", "setting", "tag", "made"):
             return v
         return int(v) if k == "trajectories" else float(v)
     with Path(path).open(newline="") as fh:
-        return [{k: value(k, v) for k, v in r.items()} for r in csv.DictReader(fh)]
+        return [{k: value(k, v) for k, v in r.items()} | ({} if "made" in r else {"made": ""})
+                for r in csv.DictReader(fh)]
+
+
+def read_back_note(rows, engine):
+    """Where an engine's rows read back from the CSV come from: the commits and days that made them
+    (rows of a CSV older than the 'made' column say so)."""
+    made = sorted({r.get("made") or "" for r in rows if r["engine"] == engine})
+    known = [m for m in made if m]
+    text = f"These {engine} rows are read back from the page's CSV: made from " + "; ".join(known) if known else \
+        f"These {engine} rows are read back from the page's CSV, made before it recorded their commit"
+    return text + ("; some made before it recorded their commit" if known and "" in made else "") + "."
 
 
 def wall_time(res: Results) -> float:
@@ -253,7 +264,16 @@ def row(case: Case, res: Results, refs: dict) -> dict:
             "T_rel_error": T / refT - 1, "T_rel_stderr": dT / refT, "T_ref_rel_stderr": drefT / refT,
             "D": D, "D_stderr": dD, "D_ref": refD, "D_ref_stderr": drefD,
             "D_rel_error": D / refD - 1, "D_rel_stderr": dD / refD, "D_ref_rel_stderr": drefD / refD,
-            "momentum_share": pt.scalars.get("momentum_share", 0.0)}
+            "momentum_share": pt.scalars.get("momentum_share", 0.0), "made": made_by(res)}
+
+
+def made_by(res: Results) -> str:
+    """'commit abc1234567' (with uncommitted changes) of the checkout a run was made from, as its
+    results.json records it; "" for a run made outside a checkout."""
+    git = res.data.get("provenance", {}).get("git") or {}
+    if not git.get("commit"):
+        return ""
+    return f"commit {git['commit'][:10]}" + (" with uncommitted changes" if git.get("dirty") else "")
 
 
 # --- figures ------------------------------------------------------------------------------
@@ -550,8 +570,12 @@ def run(args):
                   "disks."}
     command = study_command(NAME, *(["--quick"] if args.quick else []))
     if args.engines != "all":
-        others = " and ".join(e for e in ENGINES if e not in rerun)
+        runs_made = "; ".join(sorted({r["made"] for r in rows if r["engine"] in rerun and r["made"]}))
         meta[args.engines] += (f" The {args.engines} rows were regenerated alone (`{command} --engines {args.engines}`"
-                               f", {made_from(out)[5:-1]}); the {others} rows are read back from the page's CSV.")
+                               + (f"; their runs made from {runs_made}" if runs_made else "")
+                               + "); the other engines' rows are read back from the page's CSV.")
+        for engine in ENGINES:
+            if engine not in rerun:
+                meta[engine] += " " + read_back_note(rows, engine)
     write_page(out, rows, bl, meta, command)
     print(f"wrote {out / 'accuracy_cost.md'}, its CSV and three figures")
