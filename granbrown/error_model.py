@@ -15,7 +15,8 @@ with m(t) = t − 1 + e^(−t) the one-component reduced MSD (a Gaussian positio
 stationary increments). An estimator linear in the samples (the plateau mean, the MSD at
 t*max, the least-squares slope D*) then has a variance per trajectory wᵀCw, and N
 independent trajectories divide it by N. Tracers of one md/edmd replica count as
-independent (K ≪ N gas particles).
+independent (K ≪ N gas particles). In a finite gas (md, edmd) each value, and so its standard
+error, is the unbounded gas's times the finite-gas theory's factor (theory.md §5.6).
 """
 from __future__ import annotations
 
@@ -24,8 +25,9 @@ import math
 import numpy as np
 
 from . import theory
-from .errors import DomainError, SceneError
+from .errors import DomainError, ParameterError, SceneError
 from .scene import TARGET_QUANTITIES
+from .theory import finite_gas
 from .theory._numerics import t_minus_one_plus_exp
 
 _msd_1d = t_minus_one_plus_exp          # m(t) = t − 1 + e^(−t), without its cancellation at small t
@@ -110,12 +112,30 @@ def expected_errors(scene, p, trajectories):
         stats = variance_per_trajectory(p, grid, p.dimension)
     except DomainError:
         return {}
+    scale = finite_gas_scale(scene, p, grid[-1])
     out = {}
     for name, (value, var) in stats.items():
         if TARGET_QUANTITIES[name] in scene.observe:
             err = math.sqrt(var / trajectories)
-            out[name] = (err, err / abs(value))
+            out[name] = (err * scale.get(name, 1.0), err / abs(value))
     return out
+
+
+def finite_gas_scale(scene, p, t_max):
+    """What a finite gas (an md or edmd scene's gas_particles and tracers) multiplies each
+    estimator's value, and so its standard error, by: the finite-gas theory at the nominal ε
+    (theory/finite_gas.py); the relative errors stay those of the unbounded gas. {} without one."""
+    options = scene.options or {}
+    if "gas_particles" not in options or "tracers" not in options:
+        return {}
+    try:
+        share = finite_gas.momentum_share(p.mass_ratio, options["gas_particles"], options["tracers"])
+        k = options["tracers"]
+        return {"temperature_ratio_plateau": finite_gas.correction("temperature", p, share, k),
+                "msd_final": float(finite_gas.correction("msd", p, share, k, [t_max])[0]),
+                "reduced_diffusion": finite_gas.correction("diffusion", p, share, k)}
+    except (DomainError, ParameterError):   # outside the finite-gas theory: the scene is refused elsewhere
+        return {}
 
 
 def trajectories_for_target(scene, p, quantity, target):

@@ -171,3 +171,24 @@ def test_a_3d_edmd_point_is_projected_with_the_3d_rates_at_its_own_cell_size():
     spheres = calibration.rate(("edmd", 3, 0.1, 3025, 0.2), table)[0]
     assert disks != spheres
     assert cells_for({"cell_particles": "auto"}, 0.1, 2) == 2.0
+
+
+def test_expected_errors_of_a_finite_gas_are_relative_to_its_own_level():
+    """In 100 disks one tracer's T∞/T_g is 0.63 of the unbounded gas's (theory.md §5.6): the
+    expected standard error is that fraction of the unbounded gas's, at the same relative error
+    (measured: 500 gases gave ±0.0170 against 0.0174 expected and 0.0274 before; cost_model.md)."""
+    from granbrown.api import load_scene
+    from granbrown.error_model import expected_errors
+    from granbrown.theory import finite_gas as fg
+    small, big = (load_scene("fig7", ["system.alpha=0.9", f"edmd.gas_particles={n}"]) for n in (100, 10**6))
+    p = small.points()[0]
+    e_small, e_big = expected_errors(small, p, 500), expected_errors(big, p, 500)
+    share = fg.momentum_share(p.mass_ratio, 100, 1)
+    T_small, T_big = e_small["temperature_ratio_plateau"], e_big["temperature_ratio_plateau"]
+    assert T_small[1] == pytest.approx(T_big[1], rel=1e-12)                 # the same relative error
+    factor = fg.correction("temperature", p, share, 1)                     # of the finite gas's level
+    assert T_small[0] == pytest.approx(T_big[0] * factor / fg.correction(
+        "temperature", p, fg.momentum_share(p.mass_ratio, 10**6, 1), 1), rel=1e-12)
+    assert factor < 0.66
+    M_small, M_big = e_small["msd_final"], e_big["msd_final"]
+    assert M_small[1] == pytest.approx(M_big[1], rel=1e-12) and M_small[0] < 0.6 * M_big[0]
