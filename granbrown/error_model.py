@@ -123,19 +123,28 @@ def expected_errors(scene, p, trajectories):
 
 def finite_gas_scale(scene, p, t_max):
     """What a finite gas (an md or edmd scene's gas_particles and tracers) multiplies each
-    estimator's value, and so its standard error, by: the finite-gas theory at the nominal ε
-    (theory/finite_gas.py); the relative errors stay those of the unbounded gas. {} without one."""
+    estimator's value by, at the nominal ε (theory/finite_gas.py); the standard error is taken to
+    scale with it, at the unbounded gas's relative error. That neglects the collective mode's
+    shorter correlation time; measured at s = 0.34 it holds to 1 % (docs/cost_model.md). {}
+    without a finite gas; a quantity outside the theory's domain keeps the unbounded value."""
     options = scene.options or {}
     if "gas_particles" not in options or "tracers" not in options:
         return {}
+    k, ratio0 = options["tracers"], scene.run.get("initial_temperature_ratio", 1.0)
     try:
-        share = finite_gas.momentum_share(p.mass_ratio, options["gas_particles"], options["tracers"])
-        k = options["tracers"]
-        return {"temperature_ratio_plateau": finite_gas.correction("temperature", p, share, k),
-                "msd_final": float(finite_gas.correction("msd", p, share, k, [t_max])[0]),
-                "reduced_diffusion": finite_gas.correction("diffusion", p, share, k)}
-    except (DomainError, ParameterError):   # outside the finite-gas theory: the scene is refused elsewhere
+        share = finite_gas.momentum_share(p.mass_ratio, options["gas_particles"], k)
+    except ParameterError:              # no gas left: the scene is refused elsewhere
         return {}
+    factors = {"temperature_ratio_plateau": lambda: finite_gas.correction("temperature", p, share, k),
+               "msd_final": lambda: float(finite_gas.correction("msd", p, share, k, [t_max], ratio0)[0]),
+               "reduced_diffusion": lambda: finite_gas.correction("diffusion", p, share, k)}
+    out = {}
+    for name, factor in factors.items():
+        try:
+            out[name] = factor()
+        except DomainError:
+            continue
+    return out
 
 
 def trajectories_for_target(scene, p, quantity, target):

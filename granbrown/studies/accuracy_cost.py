@@ -209,9 +209,11 @@ def read_rows(path):
 
 
 def read_back_note(rows, engine):
-    """Where an engine's rows read back from the CSV come from: the commits and days that made them
-    (rows of a CSV older than the 'made' column say so)."""
+    """Where an engine's rows read back from the CSV come from: what made them, as the CSV's 'made'
+    column says (rows of a CSV older than that column say so); "" for an engine without rows."""
     made = sorted({r.get("made") or "" for r in rows if r["engine"] == engine})
+    if not made:
+        return ""
     known = [m for m in made if m]
     text = f"These {engine} rows are read back from the page's CSV: made from " + "; ".join(known) if known else \
         f"These {engine} rows are read back from the page's CSV, made before it recorded their commit"
@@ -269,11 +271,12 @@ def row(case: Case, res: Results, refs: dict) -> dict:
 
 def made_by(res: Results) -> str:
     """'commit abc1234567' (with uncommitted changes) of the checkout a run was made from, as its
-    results.json records it; "" for a run made outside a checkout."""
-    git = res.data.get("provenance", {}).get("git") or {}
-    if not git.get("commit"):
-        return ""
-    return f"commit {git['commit'][:10]}" + (" with uncommitted changes" if git.get("dirty") else "")
+    results.json records it; "an installed granbrown X" outside a checkout; "" without provenance."""
+    provenance = res.data.get("provenance") or {}
+    git = provenance.get("git") or {}
+    if git.get("commit"):
+        return f"commit {git['commit'][:10]}" + (" with uncommitted changes" if git.get("dirty") else "")
+    return f"an installed granbrown {provenance['granbrown']}" if provenance.get("granbrown") else ""
 
 
 # --- figures ------------------------------------------------------------------------------
@@ -575,7 +578,7 @@ def run(args):
                                + (f"; their runs made from {runs_made}" if runs_made else "")
                                + "); the other engines' rows are read back from the page's CSV.")
         for engine in ENGINES:
-            if engine not in rerun:
+            if engine not in rerun and read_back_note(rows, engine):
                 meta[engine] += " " + read_back_note(rows, engine)
     write_page(out, rows, bl, meta, command)
     print(f"wrote {out / 'accuracy_cost.md'}, its CSV and three figures")

@@ -528,15 +528,21 @@ def _beyond_table(cols, alpha, p):
     """The many-tracers run against the DSMC and the theory, each times the finite-gas theory of
     the run's gas (theory.md §5.6: the DSMC and the theory are of an unbounded gas)."""
     t, run = cols["t_star"], point_for(alpha)
+    if run is None:                                 # a CSV row of an α the study no longer runs
+        return [f"α = {alpha:g}: not a point of the many-tracers study (no tracers per gas to apply the "
+                "finite-gas theory with); its rows are left out."]
     gas = api.load_scene(MANY_TRACERS_SCENE).options["gas_particles"]
     share = finite_gas.momentum_share(p.mass_ratio, gas, run.tracers)
     f_T = finite_gas.correction("temperature_t", p, share, run.tracers, t)
     f_msd = finite_gas.correction("msd", p, share, run.tracers, t)
+    # the Sonine curve's own level takes the Sonine level's factor, reached as the FP curve's is
+    f_son = f_T * finite_gas.correction("temperature", p, share, run.tracers) / finite_gas.correction(
+        "temperature_t", p, share, run.tracers, [1e3])[0]
     rows = []
     for i in _nearest(t, TABLE_TIMES):
         T, eT = cols["edmd_T_over_Tg"][i], cols["edmd_T_stderr"][i]
         Td, eTd = cols["dsmc_T_over_Tg"][i] * f_T[i], cols["dsmc_T_stderr"][i] * f_T[i]
-        fp, son = cols["theory_FP_(2.21)"][i] * f_T[i], cols["theory_finite_Δ_Sonine"][i] * f_T[i]
+        fp, son = cols["theory_FP_(2.21)"][i] * f_T[i], cols["theory_finite_Δ_Sonine"][i] * f_son[i]
         m, em = cols["edmd_msd"][i], cols["edmd_msd_stderr"][i]
         md, emd, m_fp = (cols["dsmc_msd"][i] * f_msd[i], cols["dsmc_msd_stderr"][i] * f_msd[i],
                          cols["msd_eq_2_26"][i] * f_msd[i])
@@ -629,10 +635,10 @@ def finite_gas_note(data):
         share = pt["scalars"].get("momentum_share")
         if not share:
             continue
-        t = pt["series"].get("t_star") or [math.nan]
-        msd = finite_gas_factor(pt, "msd", [t[-1]])[0]
-        parts.append(f"{point_label(pt, data['points'])}: s = {share:.4f}, T∞/T_g ×{finite_gas_factor(pt, 'temperature'):.4f}, "
-                     f"MSD(t* = {t[-1]:.3g}) ×{msd:.4f}")
+        t = pt["series"].get("t_star")
+        msd = f", MSD(t* = {t[-1]:.3g}) ×{finite_gas_factor(pt, 'msd', [t[-1]])[0]:.4f}" if t else ""
+        parts.append(f"{point_label(pt, data['points'])}: s = {share:.4f}, "
+                     f"T∞/T_g ×{finite_gas_factor(pt, 'temperature'):.4f}{msd}")
     if not parts:
         return ""
     e = data["scene"][data["scene"]["engine"]]
