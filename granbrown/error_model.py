@@ -125,7 +125,8 @@ def finite_gas_scale(scene, p, t_max):
     """What a finite gas (an md or edmd scene's gas_particles and tracers) multiplies each
     estimator's value by, at the nominal ε (theory/finite_gas.py); the standard error is taken to
     scale with it, at the unbounded gas's relative error. That neglects the collective mode's
-    shorter correlation time; measured at s = 0.34 it holds to 1 % (docs/cost_model.md). {}
+    shorter correlation time; at s = 0.34, 500 gases measured 0.0170 against 0.0171 (a standard
+    error from 500 gases is itself uncertain by about 3 %; docs/cost_model.md). {}
     without a finite gas; a quantity outside the theory's domain keeps the unbounded value."""
     options = scene.options or {}
     if "gas_particles" not in options or "tracers" not in options:

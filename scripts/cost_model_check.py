@@ -82,11 +82,10 @@ def main(argv=None):
     args = ap.parse_args(argv)
     errs, walls = [], []
     for label, name, overrides in SCENES:
-        got = measured(label, name, overrides, args.runs, args.paper_runs, args.skip_md)
-        if got is None:
+        run = measured(label, name, overrides, args.runs, args.paper_runs, args.skip_md)
+        if run is None:
             continue
-        scene, res = got
-        errors, collisions, cost = rows(scene, res)
+        errors, collisions, cost = rows(*run)
         for k, q, expected, got in errors:
             errs.append(f"| {label}, point {k + 1} | {q} stderr | {expected:.3g} | {got:.3g} |")
         for k, (expected, got) in enumerate(collisions):

@@ -176,7 +176,7 @@ def test_a_3d_edmd_point_is_projected_with_the_3d_rates_at_its_own_cell_size():
 def test_expected_errors_of_a_finite_gas_are_relative_to_its_own_level():
     """In 100 disks one tracer's T∞/T_g is 0.63 of the unbounded gas's (theory.md §5.6): the
     expected standard error is that fraction of the unbounded gas's, at the same relative error
-    (measured: 500 gases gave ±0.0170 against 0.0174 expected and 0.0274 before; cost_model.md)."""
+    (measured: 500 gases gave ±0.0170 against 0.0171 expected and 0.0274 before; cost_model.md)."""
     from granbrown.api import load_scene
     from granbrown.error_model import expected_errors
     from granbrown.theory import finite_gas as fg

@@ -577,8 +577,8 @@ def run(args):
         meta[args.engines] += (f" The {args.engines} rows were regenerated alone (`{command} --engines {args.engines}`"
                                + (f"; their runs made from {runs_made}" if runs_made else "")
                                + "); the other engines' rows are read back from the page's CSV.")
-        for engine in ENGINES:
-            if engine not in rerun and read_back_note(rows, engine):
-                meta[engine] += " " + read_back_note(rows, engine)
+        for engine in (e for e in ENGINES if e not in rerun):
+            note = read_back_note(rows, engine)
+            meta[engine] += f" {note}" if note else ""
     write_page(out, rows, bl, meta, command)
     print(f"wrote {out / 'accuracy_cost.md'}, its CSV and three figures")

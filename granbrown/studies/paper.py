@@ -536,8 +536,8 @@ def _beyond_table(cols, alpha, p):
     f_T = finite_gas.correction("temperature_t", p, share, run.tracers, t)
     f_msd = finite_gas.correction("msd", p, share, run.tracers, t)
     # the Sonine curve's own level takes the Sonine level's factor, reached as the FP curve's is
-    f_son = f_T * finite_gas.correction("temperature", p, share, run.tracers) / finite_gas.correction(
-        "temperature_t", p, share, run.tracers, [1e3])[0]
+    fp_level = finite_gas.temperature_level(p, share, run.tracers, "fp") / theory.asymptotic_temperature_ratio(p)
+    f_son = f_T * finite_gas.correction("temperature", p, share, run.tracers) / fp_level
     rows = []
     for i in _nearest(t, TABLE_TIMES):
         T, eT = cols["edmd_T_over_Tg"][i], cols["edmd_T_stderr"][i]
