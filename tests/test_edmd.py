@@ -44,6 +44,31 @@ def test_elastic_gas_conserves_energy_and_momentum_and_never_overlaps():
     assert c[K.C_RESCALES] == 0                                        # nothing to rescale in an elastic gas
 
 
+@pytest.mark.parametrize("phi, per_cell", [(0.1, 0.2), (0.3, 0.5)])
+def test_elastic_spheres_conserve_energy_never_overlap_and_collide_at_the_enskog_rate(phi, per_cell):
+    """3D at the densities and cell sizes of the side-by-side benchmark (scripts/bench_edmd.py
+    --against-c), where a stale collision is replaced by the particle's runner-up partner without
+    a scan: over 4 × 2.5×10⁵ collisions of 1000 spheres, energy to 10⁻¹², no overlap above
+    10⁻⁹σ (a missed collision is an overlap), and the collision rate against Enskog's with the
+    Carnahan–Starling χ (within about 0.5 % of simulation at φ ≤ 0.3: allowance 0.5 %)."""
+    rates = []
+    for seed in range(1, 5):
+        su, p, nu = gas_setup(n=1000, phi=phi, d=3, cell_particles=per_cell)
+        S, g, c, prm, ip = R.new_gas(su, seed)
+        R.advance_to(S, g, c, prm, ip, 20.0 / nu, su, "relax")
+        e0, p0 = R._gas_energy(S, 3), momentum(S, 3)
+        start, stale = c[K.C_COLLISIONS], c[K.C_STALE]
+        R.advance_to(S, g, c, prm, ip, 520.0 / nu, su, "measure")
+        assert c[K.C_STALE] - stale > 0.1 * (c[K.C_COLLISIONS] - start)
+        assert abs(R._gas_energy(S, 3) / e0 - 1) < 1e-12
+        assert np.all(np.abs(momentum(S, 3) - p0) < 1e-10 * math.sqrt(e0))
+        assert g[K.G_MAX_OVERLAP] < 1e-9
+        rates.append(2.0 * (c[K.C_COLLISIONS] - start) / su.gas_particles / (500.0 / nu) / nu)
+    rates = np.array(rates)
+    err = rates.std(ddof=1) / math.sqrt(rates.size)
+    assert abs(rates.mean() - 1.0) < Z * err + 0.005, (rates.mean(), err)
+
+
 @pytest.mark.crossval
 @pytest.mark.parametrize("phi", [0.01, 0.2])
 def test_collision_rate_against_enskog(phi):

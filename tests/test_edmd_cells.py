@@ -85,7 +85,7 @@ def _brute_force(P, I, i, t, L, m):
     tested on its own."""
     x = P[:, 0:3] + P[:, 3:6] * (t - P[:, 6])[:, None]
     images = np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1])).reshape(3, -1).T
-    best, partner = np.inf, -1
+    found = [(np.inf, -1), (np.inf, -1)]
     for j in range(P.shape[0]):
         if j == i or (I[i, K.TRACER] and I[j, K.TRACER]):       # tracers pass through each other
             continue
@@ -98,18 +98,17 @@ def _brute_force(P, I, i, t, L, m):
             gap = dx @ dx - sig * sig
             disc = b * b - (dv @ dv) * gap
             if b < 0 and disc > 0:
-                dt = max(gap / (np.sqrt(disc) - b), 0.0)
-                if dt < best:
-                    best, partner = dt, j
-    return t + best, partner
+                found.append((max(gap / (np.sqrt(disc) - b), 0.0), j))
+    (best, partner), (second, runner_up) = sorted(found)[:2]
+    return t + best, partner, t + second, runner_up
 
 
 def test_3d_cell_lists_stay_whole_and_a_scan_finds_what_a_search_of_all_particles_finds():
     """3D, after hundreds of crossings (box sides included), at 0.2, 1 and 4 particles a cell,
     at 3 cells per side and at 2 (a box of 5 spheres, each cell its own neighbour on both sides):
     the lists hold each particle once, in the cell of its position, and the scan of the cells
-    around a particle finds the earliest partner a test of each image of each particle in those
-    cells finds, with half the particles tracers, which pass through each other."""
+    around a particle finds the earliest two partners a test of each image of each particle in
+    those cells finds, with half the particles tracers, which pass through each other."""
     rng = np.random.default_rng(2)
     for phi, per_cell, n, m_expected in ((0.1, 0.2, 500, None), (0.1, 1.0, 500, None), (0.01, 4.0, 500, None),
                                          (0.1, 40.0, 100, 3), (0.1, 40.0, 5, 2)):
@@ -123,11 +122,12 @@ def test_3d_cell_lists_stay_whole_and_a_scan_finds_what_a_search_of_all_particle
         _lists_hold_every_particle_once_in_its_cell(S, m, L, w)
         P, I, F, count = S[0], S[2], S[6], S[7]
         t = g[K.G_TIME]
-        found_some = 0
+        found_some = found_two = 0
         for i in rng.integers(n, size=60):
             found = cells.scan(P, I, F, count, -1, int(i), t, L, 3, m)
             exact = _brute_force(P, I, int(i), t, L, m)
-            assert found[1] == exact[1]
-            np.testing.assert_allclose(found[0], exact[0], rtol=1e-12)
+            assert (found[1], found[3]) == (exact[1], exact[3])
+            np.testing.assert_allclose([found[0], found[2]], [exact[0], exact[2]], rtol=1e-12)
             found_some += exact[1] >= 0
-        assert found_some > min(10, n // 2)
+            found_two += exact[3] >= 0
+        assert found_some > min(10, n // 2) and found_two > min(5, n // 4)

@@ -248,7 +248,8 @@ def _reach(code):
 @event_kernel()
 def scan(P, I, F, count, code, i, t, L, d, m):
     """(absolute time, partner) of i's earliest collision with the particles of the cells around
-    i's cell: all of them if code < 0, else the layer that a crossing of that code made adjacent.
+    i's cell: all of them if code < 0, else the layer that a crossing of that code made adjacent;
+    then the same of its second-earliest partner (d = 3; in 2D inf, −1).
     (Whole tables and indices are passed, not rows: a row would be a new array view per call.)"""
     tracer = I[i, TRACER] == 1
     age = t - P[i, TU]
@@ -267,27 +268,31 @@ def scan(P, I, F, count, code, i, t, L, d, m):
                 best, s = _scan_cell2(F, I, c, count[c], shx, shy, xi, yi, vxi, vyi, ri, t, best, tracer)
                 if s >= 0:
                     partner = int(F[c, 6, s])
-        return t + best, partner
+        return t + best, partner, INF, -1
     xi, yi, zi = P[i, X] + P[i, V] * age, P[i, X + 1] + P[i, V + 1] * age, P[i, X + 2] + P[i, V + 2] * age
     vxi, vyi, vzi = P[i, V], P[i, V + 1], P[i, V + 2]
     cx, cy, cz = I[i, CELL], I[i, CELL + 1], I[i, CELL + 2]
     x0, x1, y0, y1, z0, z1 = _reach(code)
-    for ox in range(x0, x1 + 1):
-        nx, shx = periodic(cx + ox, m, L)
+    second, runner_up = INF, -1
+    for oz in range(z0, z1 + 1):
+        nz, shz = periodic(cz + oz, m, L)
         for oy in range(y0, y1 + 1):
             ny, shy = periodic(cy + oy, m, L)
-            for oz in range(z0, z1 + 1):
-                nz, shz = periodic(cz + oz, m, L)
-                best, partner = _scan_list3(P, I, count[nx + m * (ny + m * nz)], shx, shy, shz, xi, yi, zi,
-                                            vxi, vyi, vzi, ri, t, best, partner, tracer)
-    return t + best, partner
+            row = m * (ny + m * nz)
+            for ox in range(x0, x1 + 1):
+                nx, shx = periodic(cx + ox, m, L)
+                best, partner, second, runner_up = _scan_list3(
+                    P, I, count[nx + row], shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t,
+                    best, partner, second, runner_up, tracer)
+    return t + best, partner, t + second, runner_up
 
 
 @event_kernel(inline="always")
-def _test3(P, I, j, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, partner, tracer):
+def _test3(P, I, j, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, partner, second, runner_up, tracer):
     """One pair test in d = 3: particle j at the image (shx, shy, shz) against a particle at
-    (xi, yi, zi) with velocity (vxi, vyi, vzi) and radius ri at time t; (best, partner) updated
-    if they meet before best. A particle's own row has b = 0."""
+    (xi, yi, zi) with velocity (vxi, vyi, vzi) and radius ri at time t; the earliest two contacts
+    (best, partner), (second, runner_up) updated if they meet before second. A particle's own row
+    has b = 0."""
     age = t - P[j, TU]
     dx = P[j, X] + P[j, V] * age + shx - xi
     dy = P[j, X + 1] + P[j, V + 1] * age + shy - yi
@@ -302,19 +307,22 @@ def _test3(P, I, j, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, partn
         disc = b * b - (dvx * dvx + dvy * dvy + dvz * dvz) * gap
         if disc > 0.0:
             dt = max(gap / (math.sqrt(disc) - b), 0.0)          # touching: now
-            if dt < best and not (tracer and I[j, TRACER]):
-                return dt, np.int64(j)
-    return best, partner
+            if dt < second and not (tracer and I[j, TRACER]):
+                if dt < best:
+                    return dt, np.int64(j), best, partner
+                return best, partner, dt, np.int64(j)
+    return best, partner, second, runner_up
 
 
 @event_kernel(inline="always")
-def _scan_list3(P, I, j, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, partner, tracer):
-    """The earliest contact (from t) with the particles of the list that starts at j, at the image
-    (shx, shy, shz), and its partner, if before `best` (d = 3)."""
+def _scan_list3(P, I, j, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, partner, second, runner_up, tracer):
+    """The earliest two contacts (from t) with the particles of the list that starts at j, at the
+    image (shx, shy, shz), merged into (best, partner), (second, runner_up) (d = 3)."""
     while j >= 0:
-        best, partner = _test3(P, I, j, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t, best, partner, tracer)
+        best, partner, second, runner_up = _test3(P, I, j, shx, shy, shz, xi, yi, zi, vxi, vyi, vzi, ri, t,
+                                                  best, partner, second, runner_up, tracer)
         j = I[j, NEXT]
-    return best, partner
+    return best, partner, second, runner_up
 
 
 @event_kernel(inline="always")

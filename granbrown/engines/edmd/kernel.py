@@ -29,7 +29,7 @@ from ..dsmc.rng import normal_pair, seed_stream
 from . import calendar, cells
 from .cells import sync
 from .jit import event_kernel
-from .layout import CC, CELL, CJ, CNT, CT, DIAM, IMG, LAST, MASS, NI, NP, NQ, RAPID, SLOT, TRACER, TU, V, XD, XT, X
+from .layout import CC, CC2, CELL, CJ, CJ2, CNT, CT, CT2, DIAM, IMG, LAST, MASS, NI, NP, NQ, RAPID, SLOT, TRACER, TU, V, XD, XT, X
 
 # g: the run's floating state
 G_TIME, G_CLOCK, G_ENERGY, G_LOG_SCALE, G_MAX_OVERLAP, G_FAIL_CLOCK = range(6)
@@ -52,17 +52,27 @@ S_F = 6
 INF = np.inf
 
 
+def aligned_zeros(shape, dtype, align=64):
+    """np.zeros whose data starts on a cache line: a row of P is then one 64-byte line, not
+    two (numpy's allocator aligns to 16 bytes only)."""
+    dtype = np.dtype(dtype)
+    size = int(np.prod(shape)) * dtype.itemsize
+    raw = np.zeros(size + align, np.uint8)
+    start = -raw.ctypes.data % align
+    return raw[start:start + size].view(dtype).reshape(shape)
+
+
 def new_tables(n, m, d, capacity):
     """The state of n unit gas particles on an m^d cell grid, empty calendar and cells: of
     `capacity` slots in 2D, empty lists in 3D (whose slot table is a placeholder)."""
-    P = np.zeros((n, NP))
+    P = aligned_zeros((n, NP), np.float64)
     P[:, DIAM] = 1.0
-    Q = np.zeros((n, NQ))
+    Q = aligned_zeros((n, NQ), np.float64)
     Q[:, MASS] = 1.0
     Q[:, LAST] = -INF
-    Q[:, CT] = Q[:, XT] = INF
-    I = np.zeros((n, NI), np.int32)
-    I[:, SLOT] = I[:, CJ] = -1
+    Q[:, CT] = Q[:, XT] = Q[:, CT2] = INF
+    I = aligned_zeros((n, NI), np.int32)
+    I[:, SLOT] = I[:, CJ] = I[:, CJ2] = -1
     F, count = cells.new_cells(m**d, d, capacity)
     heap, hk, where = np.arange(n), np.full(n, INF), np.arange(n)
     return [P, Q, I, heap, hk, where, F, count]
@@ -106,10 +116,13 @@ def cross_time(P, I, i, w, d):
 def predict(P, Q, I, F, count, i, t, prm, ip):
     """Recompute all of i's events from time t; returns its new calendar key (the caller
     puts it in the calendar)."""
-    best, partner = cells.scan(P, I, F, count, -1, i, t, prm[P_L], ip[I_D], ip[I_M])
+    best, partner, second, runner_up = cells.scan(P, I, F, count, -1, i, t, prm[P_L], ip[I_D], ip[I_M])
     Q[i, CT] = best
     I[i, CJ] = partner
     I[i, CC] = I[partner, CNT] if partner >= 0 else 0
+    Q[i, CT2] = second
+    I[i, CJ2] = runner_up
+    I[i, CC2] = I[runner_up, CNT] if runner_up >= 0 else 0
     Q[i, XT], I[i, XD] = cross_time(P, I, i, prm[P_W], ip[I_D])
     return min(Q[i, CT], Q[i, XT])
 
@@ -171,6 +184,37 @@ def _destination(I, i, m):
     return cx + m * (cy + m * cz)
 
 
+@event_kernel(inline="always")
+def _merge(Q, I, i, time, j):
+    """Put the collision of i with j at `time` among i's earliest two (d = 3), if it is. (Either
+    kept one may be stale, or be j again: a stale one only holds a place until it is found out.)"""
+    if time < Q[i, CT2]:
+        if time < Q[i, CT]:
+            Q[i, CT2], I[i, CJ2], I[i, CC2] = Q[i, CT], I[i, CJ], I[i, CC]
+            Q[i, CT], I[i, CJ], I[i, CC] = time, j, I[j, CNT]
+        else:
+            Q[i, CT2], I[i, CJ2], I[i, CC2] = time, j, I[j, CNT]
+
+
+#: a runner-up slot that holds no partner, only a bound: i's scans found more pairs than it kept,
+#: none of them before Q[i, CT2] (its runner-up was promoted; the next stale event rescans)
+UNKNOWN = -2
+
+
+@event_kernel(inline="always")
+def _promote(Q, I, i):
+    """i's pending collision is stale: whether its runner-up (or none, −1) can stand in without a
+    scan (d = 3). It can if that partner has not collided since: every pair i scanned and did not
+    keep meets later, and a pair whose other particle has collided since is that one's to
+    predict (it scanned i then). What i did not keep is then unknown: the slot keeps the bound."""
+    j = I[i, CJ2]
+    if j == UNKNOWN or (j >= 0 and I[j, CNT] != I[i, CC2]):
+        return False
+    Q[i, CT], I[i, CJ], I[i, CC] = Q[i, CT2], j, I[i, CC2]
+    I[i, CJ2] = UNKNOWN if j >= 0 else -1
+    return True
+
+
 @event_kernel()
 def _cross(P, Q, I, F, count, i, t, prm, ip):
     """i reaches a cell boundary: move it to the next cell, keep its pending collision, and
@@ -185,8 +229,11 @@ def _cross(P, Q, I, F, count, i, t, prm, ip):
         P[i, X + k] -= image
         I[i, IMG + k] += 1 if image > 0.0 else -1
     cells.append(P, I, F, count, i, d, m)
-    best, partner = cells.scan(P, I, F, count, code, i, t, prm[P_L], d, m)
-    if best < Q[i, CT]:
+    best, partner, second, runner_up = cells.scan(P, I, F, count, code, i, t, prm[P_L], d, m)
+    if d == 3:
+        _merge(Q, I, i, best, partner)
+        _merge(Q, I, i, second, runner_up)
+    elif best < Q[i, CT]:
         Q[i, CT] = best
         I[i, CJ] = partner
         I[i, CC] = I[partner, CNT]
@@ -288,6 +335,7 @@ def _rescale(P, Q, I, heap, hk, where, F, t, g, c, prm, ip):
             P[i, V + k] *= f
         sync(P, I, F, i, d, m)
         Q[i, CT] = (Q[i, CT] - t) / f
+        Q[i, CT2] = (Q[i, CT2] - t) / f
         Q[i, XT], I[i, XD] = cross_time(P, I, i, prm[P_W], d)
         heap[i], where[i] = i, i
         hk[i] = min(Q[i, CT], Q[i, XT])
@@ -399,7 +447,10 @@ def run(P, Q, I, heap, hk, where, F, count, g, c, prm, ip, clock_end, out_clock,
         j = np.int64(I[i, CJ])
         if j < 0 or I[j, CNT] != I[i, CC]:
             c[C_STALE] += 1
-            calendar.set_key(heap, hk, where, i, predict(P, Q, I, F, count, i, t, prm, ip))
+            if d == 3 and _promote(Q, I, i):
+                calendar.set_key(heap, hk, where, i, min(Q[i, CT], Q[i, XT]))
+            else:
+                calendar.set_key(heap, hk, where, i, predict(P, Q, I, F, count, i, t, prm, ip))
             continue
         g[G_ENERGY] += _collide(P, Q, I, i, j, t, g, c, prm, ip)
         sync(P, I, F, i, d, m)

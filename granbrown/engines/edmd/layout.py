@@ -2,11 +2,13 @@
 
 Per particle (authoritative, row i is particle i):
 P (float64, N × 8): position at the last update, velocity, last update time, diameter.
-Q (float64, N × 4): mass, clock of the last collision, pending collision time, next crossing.
-I (int32, N × 14): periodic image, collision count, near-collapse run, cell, slot in the cell
+Q (float64, N × 5): mass, clock of the last collision, pending collision time, next crossing,
+the runner-up collision's time (d = 3).
+I (int32, N × 16): periodic image, collision count, near-collapse run, cell, slot in the cell
 (d = 3: the next particle of the cell), pending partner and its count when predicted, crossing
-code, tracer flag, the previous particle of the cell (d = 3) (int32: 56 bytes a particle instead
-of 112; a particle's collision count would need 2³¹ collisions to overflow).
+code, tracer flag, the previous particle of the cell (d = 3), the runner-up partner and its count
+(d = 3) (int32: 64 bytes a particle instead of 128; a particle's collision count would need 2³¹
+collisions to overflow).
 
 Per cell (a copy of what a pair test reads, stored by cell so that scanning a cell is a loop
 over contiguous floats): F (float64, cells × fields × capacity) holds, for the count[c]
@@ -20,10 +22,10 @@ reads anyway (cells.py).
 """
 X, V, TU, DIAM = 0, 3, 6, 7
 NP = 8
-MASS, LAST, CT, XT = 0, 1, 2, 3
-NQ = 4
-IMG, CNT, RAPID, CELL, SLOT, CJ, CC, XD, TRACER, PREV = 0, 3, 4, 5, 8, 9, 10, 11, 12, 13
-NI = 14
+MASS, LAST, CT, XT, CT2 = 0, 1, 2, 3, 4
+NQ = 5
+IMG, CNT, RAPID, CELL, SLOT, CJ, CC, XD, TRACER, PREV, CJ2, CC2 = 0, 3, 4, 5, 8, 9, 10, 11, 12, 13, 14, 15
+NI = 16
 #: in d = 3 a cell is a linked list over P (cells.py): SLOT holds the next particle of the cell
 NEXT = SLOT
 
