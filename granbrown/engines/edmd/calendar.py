@@ -25,6 +25,25 @@ def sift_up(heap, hk, where, k):
 
 
 @event_kernel(inline="always")
+def _earliest_child(hk, first, n):
+    """(position, key) of the earliest of the children first … first + 3 (fewer at the end of
+    the heap); the first of equal keys. A full node is compared without a branch (a minimum of
+    four keys in pairs: a branch per child was mispredicted about half the time)."""
+    if first + 3 < n:
+        a, b, c, d = hk[first], hk[first + 1], hk[first + 2], hk[first + 3]
+        left = first + 1 if b < a else first
+        low = b if b < a else a
+        right = first + 3 if d < c else first + 2
+        high = d if d < c else c
+        return (right, high) if high < low else (left, low)
+    child, best = first, hk[first]
+    for c in range(first + 1, n):
+        if hk[c] < best:
+            child, best = c, hk[c]
+    return child, best
+
+
+@event_kernel(inline="always")
 def sift_down(heap, hk, where, k):
     n = heap.shape[0]
     i, t = heap[k], hk[k]
@@ -32,10 +51,7 @@ def sift_down(heap, hk, where, k):
         first = 4 * k + 1
         if first >= n:
             break
-        child, best = first, hk[first]
-        for c in range(first + 1, min(first + 4, n)):
-            if hk[c] < best:
-                child, best = c, hk[c]
+        child, best = _earliest_child(hk, first, n)
         if best >= t:
             break
         heap[k], hk[k] = heap[child], best
