@@ -75,7 +75,7 @@ def grown(F, capacity):
     return F2
 
 
-@event_kernel()
+@event_kernel(inline="always")
 def cell_id(I, i, m):
     return I[i, CELL] + m * (I[i, CELL + 1] + m * I[i, CELL + 2])
 
@@ -107,7 +107,7 @@ def sync(P, I, F, i, d, m):
     F[c, 2 * d + 2, s] = i
 
 
-@event_kernel()
+@event_kernel(inline="always")
 def append(P, I, F, count, i, d, m):
     """Put particle i into the last slot of its cell (the caller checked the room); d = 3: at
     the head of its cell's list."""
@@ -124,7 +124,7 @@ def append(P, I, F, count, i, d, m):
     sync(P, I, F, i, d, m)
 
 
-@event_kernel()
+@event_kernel(inline="always")
 def remove(I, F, count, i, m, d):
     """Take particle i out of its cell: the cell's last particle moves into its slot (d = 3:
     unlinked from its list)."""

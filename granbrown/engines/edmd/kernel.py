@@ -98,7 +98,7 @@ def _crossing_along(P, I, i, k, w):
     return (0.0 if dt < 0.0 else dt), 2 * k + (1 if up else 0)
 
 
-@event_kernel()
+@event_kernel(inline="always")
 def cross_time(P, I, i, w, d):
     """(time, code) of i's next cell-boundary crossing; code = 2·dim + (1 if upward)."""
     best, code = _crossing_along(P, I, i, 0, w)
@@ -159,7 +159,7 @@ def schedule_all(P, Q, I, heap, hk, where, F, count, t, prm, ip):
     return 0
 
 
-@event_kernel()
+@event_kernel(inline="always")
 def _advance(P, i, t, d):
     for k in range(d):
         P[i, X + k] += P[i, V + k] * (t - P[i, TU])
@@ -168,7 +168,7 @@ def _advance(P, i, t, d):
 
 # --- events ----------------------------------------------------------------------------
 
-@event_kernel()
+@event_kernel(inline="always")
 def _destination(I, i, m):
     """The cell that i's pending crossing leads into."""
     code = I[i, XD]
@@ -215,7 +215,7 @@ def _promote(Q, I, i):
     return True
 
 
-@event_kernel()
+@event_kernel(inline="always")
 def _cross(P, Q, I, F, count, i, t, prm, ip):
     """i reaches a cell boundary: move it to the next cell, keep its pending collision, and
     look for a partner in the newly adjacent layer only."""
@@ -241,12 +241,12 @@ def _cross(P, Q, I, F, count, i, t, prm, ip):
     return min(Q[i, CT], Q[i, XT])
 
 
-@event_kernel()
+@event_kernel(inline="always")
 def _kinetic(P, Q, p):
     return 0.5 * Q[p, MASS] * (P[p, V] ** 2 + P[p, V + 1] ** 2 + P[p, V + 2] ** 2)
 
 
-@event_kernel()
+@event_kernel(inline="always")
 def _collide(P, Q, I, i, j, t, g, c, prm, ip):
     """Normal-restitution collision of i and j at time t. Returns the change of the gas's
     kinetic energy; applies the TC model and counts near-collapse runs."""
