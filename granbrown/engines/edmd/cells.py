@@ -245,7 +245,7 @@ def _reach(code):
             1 if code == 5 else -1, -1 if code == 4 else 1)
 
 
-@event_kernel()
+@event_kernel(inline="always")
 def scan(P, I, F, count, code, i, t, L, d, m):
     """(absolute time, partner) of i's earliest collision with the particles of the cells around
     i's cell: all of them if code < 0, else the layer that a crossing of that code made adjacent;
