@@ -25,7 +25,7 @@ def sift_up(heap, hk, where, k):
 
 
 @event_kernel(inline="always")
-def _earliest_child(hk, first, n):
+def earliest_child(hk, first, n):
     """(position, key) of the earliest of the children first … first + 3 (fewer at the end of
     the heap); the first of equal keys. A full node is compared without a branch (a minimum of
     four keys in pairs: a branch per child was mispredicted about half the time)."""
@@ -51,7 +51,7 @@ def sift_down(heap, hk, where, k):
         first = 4 * k + 1
         if first >= n:
             break
-        child, best = _earliest_child(hk, first, n)
+        child, best = earliest_child(hk, first, n)
         if best >= t:
             break
         heap[k], hk[k] = heap[child], best

@@ -8,7 +8,34 @@ refuses to compile an allocation without its runtime), so they need none; the ca
 allocate (schedule_all, the insertion) keep the ordinary njit.
 """
 import numba as nb
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 
 def event_kernel(**options):
     return nb.njit(cache=True, error_model="numpy", _nrt=False, **options)
+
+
+@intrinsic
+def prefetch_row(typingctx, table, row):
+    """Ask the cache for row `row` of a 2D table ahead of its use (an x86 prefetcht0; results are
+    unchanged). The event loop asks for the rows of the particle whose event is likely next while
+    it handles the current one: a popped particle's rows were a cache miss at each event."""
+    sig = types.void(table, row)
+
+    def codegen(context, builder, signature, args):
+        tablety = signature.args[0]
+        array = context.make_array(tablety)(context, builder, args[0])
+        pointer = cgutils.get_item_pointer2(context, builder, data=array.data,
+                                            shape=cgutils.unpack_tuple(builder, array.shape),
+                                            strides=cgutils.unpack_tuple(builder, array.strides),
+                                            layout=tablety.layout, inds=[args[1], context.get_constant(types.intp, 0)],
+                                            wraparound=False)
+        i32, byte = ir.IntType(32), ir.IntType(8).as_pointer()
+        pointer = builder.bitcast(pointer, byte)
+        fetch = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [byte, i32, i32, i32]),
+                                               "llvm.prefetch.p0")
+        builder.call(fetch, [pointer, i32(0), i32(3), i32(1)])        # read, keep in all levels, data
+        return context.get_dummy_value()
+    return sig, codegen

@@ -28,7 +28,7 @@ import numpy as np
 from ..dsmc.rng import normal_pair, seed_stream
 from . import calendar, cells
 from .cells import sync
-from .jit import event_kernel
+from .jit import event_kernel, prefetch_row
 from .layout import CC, CC2, CELL, CJ, CJ2, CNT, CT, CT2, DIAM, IMG, LAST, MASS, NI, NP, NQ, RAPID, SLOT, TRACER, TU, V, XD, XT, X
 
 # g: the run's floating state
@@ -416,6 +416,11 @@ def run(P, Q, I, heap, hk, where, F, count, g, c, prm, ip, clock_end, out_clock,
         speed = math.sqrt(temperature)
         i = heap[0]
         te = hk[0]
+        if heap.shape[0] > 1:                     # the next event is likely a child of the root's
+            after = heap[calendar.earliest_child(hk, 1, heap.shape[0])[0]]
+            prefetch_row(Q, after)
+            prefetch_row(P, after)
+            prefetch_row(I, after)
         clock_at = g[G_CLOCK] + speed * (te - t) if te < INF else INF
         while c[C_OUT] < out_clock.shape[0] and out_clock[c[C_OUT]] <= clock_at:
             k = c[C_OUT]
