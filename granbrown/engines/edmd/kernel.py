@@ -112,7 +112,7 @@ def cross_time(P, I, i, w, d):
     return P[i, TU] + best, (code if best < INF else -1)
 
 
-@event_kernel()
+@event_kernel(inline="always")
 def predict(P, Q, I, F, count, i, t, prm, ip):
     """Recompute all of i's events from time t; returns its new calendar key (the caller
     puts it in the calendar)."""
