@@ -80,7 +80,7 @@ def _lists_hold_every_particle_once_in_its_cell(S, m, L, w):
 
 
 def _brute_force(P, I, i, t, L, m):
-    """i's earliest collision with every image of every particle that lies in the 3 × 3 × 3 cells
+    """i's earliest two collisions with every image of every particle that lies in the 3 × 3 × 3 cells
     around i's own (in a grid of 1 or 2 cells a side, several images of one particle), each
     tested on its own."""
     x = P[:, 0:3] + P[:, 3:6] * (t - P[:, 6])[:, None]

@@ -5,7 +5,8 @@ sift compares contiguous keys); where[i] is the position of particle i. Changing
 O(log N); the earliest event is (heap[0], hk[0]). Four children per node: half the levels of a
 binary heap, and the four keys compared at a level are contiguous: 8 % more collisions per
 second than the binary heap at φ = 0.1 and at 0.00104 (N = 3025). A calendar queue bucketed in
-time, tried before, was 1.2–1.4× slower than the binary heap at N = 3025.
+time, tried before, was 1.2–1.4× slower than the binary heap at N = 3025. An 8-ary heap (four
+levels instead of six at N = 4000) was not measurably faster in 3D.
 """
 from .jit import event_kernel
 

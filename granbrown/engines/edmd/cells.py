@@ -9,7 +9,10 @@ neighbour tables (3.5 + 4.3 MB at 0.2 a cell) did not fit the 1 MB cache. The li
 particle's 64-byte row of P, which a pair test needs anyway: 2.4×10⁵ → 5.2×10⁵ collisions/s at
 φ = 0.1 (0.2 a cell, one core; 3.9×10⁵ with the slots scanned as in 2D, without the tables),
 5880 → 215 bytes a particle. A scan_pair for 3D (the union of both partners' cells, each list
-read once) was 4 % slower there and is not kept.
+read once) was 4 % slower there, and again 2 % and 5 % slower at φ = 0.1 and 0.3 once the scans
+kept a runner-up (2026-12-25); it is not kept. Neither was a bit per cell (occupied or not) read
+before its head (2.5 kB that stays in the first-level cache at 27³ cells, where the heads do
+not): 0.82–0.85× collisions/s.
 
 In 2D a cell's slots hold copies of what a pair test reads, field by field, so a scan is a loop over
 contiguous floats without a branch per pair: the periodic image is one shift per neighbouring
