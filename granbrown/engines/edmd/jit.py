@@ -11,9 +11,9 @@ The steps of an event (advance, crossing, collision, the cell-list moves, the pa
 prediction) are compiled inline into the event loop (inline="always"): as calls, each passed
 the descriptors of its tables on the stack (about 50 words a call, five or more calls a
 collision). 3D, N = 4000: 1.10× collisions/s at φ = 0.1 for the small steps, then 1.04× and
-1.09× at φ = 0.1 and 0.3 for the scan, 1.045× and 1.03× for the prediction (in-process A/B,
-/tmp scripts of the 2026-12-25 session); the first compile of the loop takes about 60 s instead
-of 30 s.
+1.09× at φ = 0.1 and 0.3 for the scan, 1.045× and 1.03× for the prediction (each against the
+step before, two package copies alternated in one process, 2026-12-25); the first compile of
+the loop takes about 60 s instead of 30 s.
 """
 import numba as nb
 from llvmlite import ir

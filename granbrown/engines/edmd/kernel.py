@@ -7,9 +7,9 @@ last update). A collision whose partner has collided since it was predicted is s
 is rescanned; in 3D each particle also keeps its runner-up partner, which stands in for a stale
 collision without a scan where that partner has not collided since (_promote: 74 % and 46 % of
 the stale events at φ = 0.1 and 0.3, N = 4000). A crossing keeps the pending collision and scans
-only the layer of cells that became adjacent. The two partners of a collision are scanned again, in 2D in one sweep over
-their cells (cells.scan_pair). Particles are stored by cell for the scans: in 2D in slots, in 3D
-in linked lists over P (cells.py).
+only the layer of cells that became adjacent. The two partners of a collision are scanned
+again, in 2D in one sweep over their cells (cells.scan_pair). Particles are stored by cell for
+the scans: in 2D in slots, in 3D in linked lists over P (cells.py).
 
 Velocities are rescaled by one factor when the gas has cooled by 4: for hard particles that
 is an exact change of time variable (docs/theory.md §9); pending event times map as
@@ -31,7 +31,8 @@ from ..dsmc.rng import normal_pair, seed_stream
 from . import calendar, cells
 from .cells import sync
 from .jit import event_kernel, prefetch_row
-from .layout import CC, CC2, CELL, CJ, CJ2, CNT, CT, CT2, DIAM, IMG, LAST, MASS, NI, NP, NQ, RAPID, SLOT, TRACER, TU, V, XD, XT, X
+from .layout import (CC, CC2, CELL, CJ, CJ2, CNT, CT, CT2, DIAM, IMG, LAST, MASS, NI, NP, NQ, RAPID, SLOT, TRACER,
+                     TU, V, XD, XT, X)
 
 # g: the run's floating state
 G_TIME, G_CLOCK, G_ENERGY, G_LOG_SCALE, G_MAX_OVERLAP, G_FAIL_CLOCK = range(6)
@@ -188,8 +189,10 @@ def _destination(I, i, m):
 
 @event_kernel(inline="always")
 def _merge(Q, I, i, time, j):
-    """Put the collision of i with j at `time` among i's earliest two (d = 3), if it is. (Either
-    kept one may be stale, or be j again: a stale one only holds a place until it is found out.)"""
+    """Put the collision of i with j at `time` among i's earliest two (d = 3), if it is. Either kept
+    one may be stale, or be j again: a stale one only holds a place until it is found out. (Not
+    in 2D: there the joint scan after a collision sets the earliest only, and Q[i, CT2] is left
+    as it was, no bound on anything.)"""
     if time < Q[i, CT2]:
         if time < Q[i, CT]:
             Q[i, CT2], I[i, CJ2], I[i, CC2] = Q[i, CT], I[i, CJ], I[i, CC]
