@@ -17,6 +17,7 @@ from ... import theory
 from ...errors import ParameterError, SceneError
 from ...progress import progress
 from ...theory.hydrodynamics import box_length, number_density, shear_instability_length
+from ...theory.tracer_cooling import compensated_alpha_g, tracer_cooling
 from ...validation import is_boolean, is_in, is_integer, is_positive
 from .. import run_store
 from ..base import Engine, PointResult, Work, replicas_at_once
@@ -113,6 +114,35 @@ def local_flow_noise(p, options):
     return 8 / p.mass_ratio / (options["gas_particles"] - options["tracers"])
 
 
+def gas_restitution(p, options):
+    """The gas–gas restitution the replicas run at: the declared α_g, or with
+    edmd.compensate_tracer_cooling the α_g' at which the gas with its tracers cools as the declared
+    gas alone (theory/tracer_cooling.py)."""
+    if not options["compensate_tracer_cooling"] or p.alpha_g >= 1.0 and p.alpha >= 1.0:
+        return p.alpha_g
+    return compensated_alpha_g(p, options["gas_particles"], options["tracers"])
+
+
+def plan_tracer_cooling(pp, p, options):
+    """The plan entry: what the tracers add to the gas's cooling, and whether the gas is compensated."""
+    k, n = options["tracers"], options["gas_particles"]
+    x = tracer_cooling(p, n, k)
+    if x == 0.0:
+        return
+    what = (f"{k} tracer(s) at alpha = {p.alpha:g} dissipate X = {100 * x:.3g} % of what the gas's own collisions "
+            f"do at alpha_g = {p.alpha_g:g} (docs/theory.md §5.7)" if math.isfinite(x) else
+            f"{k} tracer(s) at alpha = {p.alpha:g} are the only cooling of the elastic gas")
+    if options["compensate_tracer_cooling"]:
+        pp.on("tracer_cooling", f"{what}: compensated, the gas-gas restitution is {gas_restitution(p, options):.6g} "
+                                f"so that the gas cools as at alpha_g = {p.alpha_g:g} alone and epsilon = "
+                                f"{theory.epsilon(p):.4g} (measured, and used)")
+    else:
+        eps = theory.epsilon(p)
+        pp.on("tracer_cooling", f"{what}: epsilon will be about {eps * (1 + x):.4g}, not {eps:.4g} (measured, and "
+                                "used; edmd.compensate_tracer_cooling = true raises the gas-gas restitution to keep "
+                                "the declared epsilon)" if math.isfinite(x) else what)
+
+
 class EDMDEngine(Engine):
     name = "edmd"
     statistical = True
@@ -123,6 +153,7 @@ class EDMDEngine(Engine):
         "cell_particles": ("auto", _auto_or_positive),   # gas particles per cell: sets the cell side
         "max_events_per_collision": (EVENTS_PER_COLLISION_BUDGET, is_integer(2)),
         "dump": (False, is_boolean),                     # tracer dumps in LAMMPS text format
+        "compensate_tracer_cooling": (False, is_boolean),  # gas-gas restitution raised so ε is the declared one
     }
 
     @classmethod
@@ -144,6 +175,7 @@ class EDMDEngine(Engine):
         validate_tracers("edmd", o)
         for p in scene.points():
             check_recoil(p, o, scene.run["initial_temperature_ratio"])
+            gas_restitution(p, o)                     # a compensation no alpha_g <= 1 reaches is refused here
 
     @classmethod
     def amend_plan(cls, scene, p, pp):
@@ -164,6 +196,7 @@ class EDMDEngine(Engine):
             pp.on("velocity_histogram", "observable 'velocity_distribution' needs it: tracer speeds at the last "
                                         f"output, {o['histogram_bins']} bins to c = {o['histogram_max']:g}")
         plan_finite_gas(pp, p, o, scene.run["initial_temperature_ratio"], scene.run["t_star_max"])
+        plan_tracer_cooling(pp, p, o)
         ratio = scene.run["initial_temperature_ratio"]
         pp.on("momentum_to_gas", "the gas takes up the tracers' momentum p when they get their velocities (total "
                                  "zero), cooled first by |p|^2/2M_gas so that T_g(0) is the temperature their "
@@ -228,7 +261,7 @@ class EDMDEngine(Engine):
         return EDMDSetup(
             dimension=p.dimension, gas_particles=o["gas_particles"], solid_fraction=p.solid_fraction,
             tracers=o["tracers"], tracer_mass=1 / p.mass_ratio, tracer_diameter=p.size_ratio, alpha=p.alpha,
-            alpha_g=p.alpha_g, collision_frequency=nu, hcs_clock=o["hcs_collisions"] / nu,
+            alpha_g=gas_restitution(p, o), collision_frequency=nu, hcs_clock=o["hcs_collisions"] / nu,
             production_clock=production, out_clock=tuple(clocks.tolist()),
             initial_ratio=run["initial_temperature_ratio"], collapse_time=o["collapse_time"],
             cell_particles=cells_for(o, p.solid_fraction, p.dimension),
