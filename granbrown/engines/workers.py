@@ -31,6 +31,40 @@ def _workers_skip_the_script():
             main.__dict__.update(saved)
 
 
+#: how often a worker looks whether the process that started it is still there (seconds), where
+#: the kernel cannot be asked to end it (not Linux)
+PARENT_POLL_S = 1.0
+_PR_SET_PDEATHSIG = 1
+
+
+def _exit_with_parent(parent):
+    """Worker initializer: the worker ends when its parent does. A parent killed by a signal
+    (SIGTERM, SIGKILL, the end of a batch job) cleans up nothing, and its workers would run on to
+    the end of their units (hours of a long replica) with no one to take the result. On Linux
+    the kernel kills the worker with its parent (prctl PR_SET_PDEATHSIG; a compiled kernel holds
+    the GIL, so a watching thread would wait for it); elsewhere a thread polls."""
+    import signal
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        armed = sys.platform.startswith("linux") and libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        armed = False
+    if os.getppid() != parent:                      # the parent died before the signal was armed
+        os._exit(1)
+    if armed:
+        return
+    import threading
+    import time
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="granbrown-parent-watch").start()
+
+
 def _check_not_bootstrapping():
     """Under "spawn" (Windows): a worker re-importing a script that starts a run at its top level."""
     if getattr(multiprocessing.current_process(), "_inheriting", False):
@@ -77,7 +111,8 @@ def run_units(function, arguments, workers, bar):
             bar.update(1)
         return results
     ctx = multiprocessing.get_context("spawn")      # no fork after MPI or numba threads started here
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_exit_with_parent,
+                             initargs=(os.getpid(),)) as pool:
         with _workers_skip_the_script():            # the workers start at the submits
             futures = [pool.submit(_unit_with_warnings, function, *args) for args in arguments]
         for future in as_completed(futures):
