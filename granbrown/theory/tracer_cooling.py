@@ -12,12 +12,13 @@ gas's own collisions (N_g²/2 pairs of μ = m_g/2 at ⟨g²⟩ ∝ 2T_g/m_g) the
 of what the gas's own do, at equal contact values χ (equal diameters, or φ → 0), so the gas cools
 at ζ(1 + X) and ε becomes ε(1 + X). The tracers' own kinetic energy is not the gas's: T_g is the
 gas's temperature. Measured with 100 tracers at α = 0.5 in 20 000 hard spheres (φ = 0.01, Δ =
-0.01, α_g = 0.99): ε rose by 26.0 %, where X = 27.1 % (docs/paper.md).
+0.01, α_g = 0.99): ε rose by 26.0 %, where X = 27.1 % (docs/theory.md §5.7).
 """
 import math
 
-from ..errors import ParameterError
+from ..errors import DomainError, ParameterError
 from .finite_mass import hcs_temperature_ratio
+from .fokker_planck import epsilon
 
 
 def tracer_cooling(p, gas_particles, tracers, alpha_g=None):
@@ -35,7 +36,11 @@ def tracer_cooling(p, gas_particles, tracers, alpha_g=None):
 
 
 def _pair_factor(p):
-    """The geometry and mass factor of a tracer–gas pair against a gas–gas pair, beyond √2."""
+    """The geometry and mass factor of a tracer–gas pair against a gas–gas pair, beyond √2 (at the
+    tracer's steady T/T_g, which needs ε < 1)."""
+    if p.alpha_g < 1.0 and epsilon(p) >= 1.0:
+        raise DomainError(f"the tracers' cooling of the gas needs epsilon < 1 (a steady T/T_g to weigh their "
+                          f"collisions by); epsilon = {epsilon(p):.4g} at {p.to_dict()}")
     theta = hcs_temperature_ratio(p) if p.alpha_g < 1.0 or p.alpha < 1.0 else 1.0
     return ((1.0 + p.size_ratio) / 2.0) ** (p.dimension - 1) * (1.0 + p.mass_ratio * theta) ** 1.5 \
         / (1.0 + p.mass_ratio)
