@@ -136,6 +136,23 @@ def test_small_gas_temperature_is_the_finite_gas_s_and_not_the_equilibrium_rule_
     assert abs(T - old) > Z * dT, (T, dT, old)
 
 
+@pytest.mark.crossval
+def test_small_gas_of_hard_spheres_is_the_finite_gas_s_too(tmp_path):
+    """The same in 3D: one tracer in 100 spheres (s = 0.34), 200 gases. The finite gas's effect is
+    larger than in 2D (its level is 0.46 of the unbounded gas's T∞/T_g, the equilibrium rule's
+    0.66); T∞/T_g within 4σ of the finite gas's level and more than 4σ from the rule's."""
+    data = scene_dict("edmd", {**SMALL_GAS, "dimension": 3}, {"seed": 44, "t_star_max": 5.0, "samples": 10},
+                      ("temperature_ratio",), {"gas_particles": 100, "tracers": 1, "replicas": 200})
+    pt = run_points(data, tmp_path)[0]
+    assert pt.scalars["hcs_ok"], pt.scalars["hcs_reason"]
+    T, dT = pt.scalar("temperature_ratio_plateau")
+    level = pt.theory["temperature_ratio_sonine_finite_gas"]
+    pm = theory.at_epsilon(Parameters(**pt.parameters), pt.scalars["epsilon_measured"])
+    old = theory.hcs_temperature_ratio(pm) * fg.equilibrium_share_factor("temperature", pt.theory["momentum_share"], 1)
+    assert abs(T - level) < Z * dT, (T, dT, level)
+    assert abs(T - old) > Z * dT, (T, dT, old)
+
+
 @pytest.mark.parametrize("gas, tracers, outside", [(100, 1, False), (40, 2, True), (3025, 150, False)])
 def test_the_plan_names_the_finite_gas_level_and_the_checked_range(gas, tracers, outside):
     from granbrown.api import load_scene, prepare
@@ -164,9 +181,9 @@ def test_sigma_lines_of_a_finite_gas_are_against_its_own_level():
                                                                     "temperature_ratio_fp"]
 
 
-def test_the_plan_says_the_finite_gas_theory_is_unchecked_in_3d():
+def test_the_plan_says_how_little_the_finite_gas_theory_is_checked_in_3d():
     from granbrown.api import load_scene, prepare
     for d, noted in ((2, False), (3, True)):
         s = load_scene("fig7", ["system.alpha=0.9", f"system.dimension={d}", "edmd.gas_particles=400"])
         text = str(prepare(s, store=False).plan.as_dict())
-        assert ("checked with hard disks (d = 2) only" in text) == noted
+        assert ("at d = 3 the theory was checked at one point only" in text) == noted

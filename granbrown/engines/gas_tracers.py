@@ -107,7 +107,8 @@ def plan_finite_gas(pp, p, options, initial_ratio, t_star_max):
                f"s <= {c['many_tracers_share']:g} with many tracers; docs/finite_gas.md): more gas particles"
                if outside else "")
     if p.dimension != 2:
-        warning += f"; NOTE: the theory was checked with hard disks (d = 2) only, not at d = {p.dimension}"
+        warning += ("; NOTE: at d = 3 the theory was checked at one point only, one tracer in 100 hard spheres "
+                    "(s = 0.34, T_inf/T_g to +-6 %; tests/test_finite_gas.py), not with many tracers")
     pp.on("finite_gas", f"total momentum 0 in a gas of {options['gas_particles']} with {k} tracer(s): each holds "
                         f"s = {100 * share:.2g} % of the mass, and their collective mode drags the gas; compared "
                         f"with the finite-gas theory: T_inf/T_g = {level:.4g} (unbounded gas {unbounded:.4g}, "
