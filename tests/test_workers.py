@@ -13,7 +13,7 @@ import os, time
 def unit(folder, k):
     open(os.path.join(folder, f"pid{k}"), "w").write(str(os.getpid()))
     end = time.time() + 120
-    while time.time() < end:            # a long unit, busy (as a compiled kernel is)
+    while time.time() < end:            # a long unit, busy
         sum(range(10000))
     return k
 '''

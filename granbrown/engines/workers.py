@@ -42,14 +42,17 @@ def _exit_with_parent(parent):
     (SIGTERM, SIGKILL, the end of a batch job) cleans up nothing, and its workers would run on to
     the end of their units (hours of a long replica) with no one to take the result. On Linux
     the kernel kills the worker with its parent (prctl PR_SET_PDEATHSIG; a compiled kernel holds
-    the GIL, so a watching thread would wait for it); elsewhere a thread polls."""
-    import signal
-    try:
-        import ctypes
-        libc = ctypes.CDLL(None, use_errno=True)
-        armed = sys.platform.startswith("linux") and libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
-    except (OSError, AttributeError):
-        armed = False
+    the GIL, so a watching thread would wait for it); elsewhere a thread polls, which acts between
+    kernel calls. The signal follows the thread that started the worker: run_units starts its
+    workers from the thread it is called in, for the pool's whole life (no max_tasks_per_child)."""
+    armed = False
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            import signal
+            armed = ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+        except Exception:                   # no prctl to be had: the thread below
+            armed = False
     if os.getppid() != parent:                      # the parent died before the signal was armed
         os._exit(1)
     if armed:

@@ -17,7 +17,7 @@ from ... import theory
 from ...errors import ParameterError, SceneError
 from ...progress import progress
 from ...theory.hydrodynamics import box_length, number_density, shear_instability_length
-from ...theory.tracer_cooling import compensated_alpha_g, tracer_cooling
+from ...theory.tracer_cooling import compensated_alpha_g, cooling_factor, tracer_cooling, tracer_energy
 from ...validation import is_boolean, is_in, is_integer, is_positive
 from .. import run_store
 from ..base import Engine, PointResult, Work, replicas_at_once
@@ -118,29 +118,30 @@ def gas_restitution(p, options):
     """The gas–gas restitution the replicas run at: the declared α_g, or with
     edmd.compensate_tracer_cooling the α_g' at which the gas with its tracers cools as the declared
     gas alone (theory/tracer_cooling.py)."""
-    if not options["compensate_tracer_cooling"] or p.alpha_g >= 1.0 and p.alpha >= 1.0:
+    if not options["compensate_tracer_cooling"]:
         return p.alpha_g
     return compensated_alpha_g(p, options["gas_particles"], options["tracers"])
 
 
 def plan_tracer_cooling(pp, p, options):
-    """The plan entry: what the tracers add to the gas's cooling, and whether the gas is compensated."""
+    """The plan entry: what the tracers do to the gas's cooling, and whether the gas makes up for it."""
     k, n = options["tracers"], options["gas_particles"]
-    x = tracer_cooling(p, n, k)
-    if x == 0.0:
+    x, held = tracer_cooling(p, n, k), tracer_energy(p, n, k)
+    if not math.isfinite(x):
+        pp.on("tracer_cooling", f"{k} tracer(s) at alpha = {p.alpha:g} are the only cooling of the elastic gas")
         return
-    what = (f"{k} tracer(s) at alpha = {p.alpha:g} dissipate X = {100 * x:.3g} % of what the gas's own collisions "
-            f"do at alpha_g = {p.alpha_g:g} (docs/theory.md §5.7)" if math.isfinite(x) else
-            f"{k} tracer(s) at alpha = {p.alpha:g} are the only cooling of the elastic gas")
+    eps = theory.epsilon(p)
+    what = (f"{k} tracer(s) at alpha = {p.alpha:g} dissipate X = {100 * x:.3g} % of what the gas's own collisions do "
+            f"at alpha_g = {p.alpha_g:g} and hold K T/(N_g T_g) = {100 * held:.2g} % of its energy, so the gas cools "
+            f"at (1 + X)/(1 + K T/N_g T_g) = {cooling_factor(p, n, k):.4f} times the declared rate (docs/theory.md "
+            "§5.7)")
     if options["compensate_tracer_cooling"]:
-        pp.on("tracer_cooling", f"{what}: compensated, the gas-gas restitution is {gas_restitution(p, options):.6g} "
-                                f"so that the gas cools as at alpha_g = {p.alpha_g:g} alone and epsilon = "
-                                f"{theory.epsilon(p):.4g} (measured, and used)")
+        pp.on("tracer_cooling", f"{what}: compensated, the gas-gas restitution is {gas_restitution(p, options):.9g} so "
+                                f"that epsilon = {eps:.4g} (measured, and used)")
     else:
-        eps = theory.epsilon(p)
-        pp.on("tracer_cooling", f"{what}: epsilon will be about {eps * (1 + x):.4g}, not {eps:.4g} (measured, and "
-                                "used; edmd.compensate_tracer_cooling = true raises the gas-gas restitution to keep "
-                                "the declared epsilon)" if math.isfinite(x) else what)
+        pp.on("tracer_cooling", f"{what}: epsilon will be about {eps * cooling_factor(p, n, k):.4g}, not {eps:.4g} "
+                                "(measured, and used; edmd.compensate_tracer_cooling = true moves the gas-gas "
+                                "restitution to keep the declared epsilon)")
 
 
 class EDMDEngine(Engine):
@@ -344,7 +345,7 @@ class EDMDEngine(Engine):
                        hcs_reason=reason, box_over_shear_length=box_ratio, flow_ratio_max=flow_max,
                        density_ratio_max=density_max,
                        max_overlap=max(rec["max_overlap"] for rec in records),
-                       momentum_share=momentum_share(p, self.scene.options))
+                       momentum_share=momentum_share(p, self.scene.options), gas_restitution=setup.alpha_g)
         totals = {k: int(sum(rec["counters"][k] for rec in records)) for k in records[0]["counters"]}
         wall = float(sum(rec["wall_s"] for rec in records))
         counters = {"replicas": len(records), "tracers_per_gas": setup.tracers, "trajectories": trajectories,
