@@ -55,6 +55,22 @@ def test_edmd_paper_scenes_make_figs_7_and_8(name, tmp_path):
         assert pt["scalars"]["max_overlap"] < 1e-9 and np.all(np.isfinite(pt["series"]["temperature_ratio"]))
 
 
+def test_the_hard_sphere_scene_makes_figs_1_and_4(tmp_path):
+    """fig1-edmd cut down (2 gases of 250 spheres, 2 tracers each, t* to 2): both figures, in 3D,
+    the tracers' cooling compensated (the plan says so)."""
+    out = tmp_path / "fig1-edmd"
+    assert main(["run", "fig1-edmd", "--out", str(out), "--quiet", "--no-store", "--set", "edmd.replicas=2",
+                 "--set", "edmd.gas_particles=250", "--set", "edmd.tracers=2", "--set", "run.t_star_max=2.0",
+                 "--set", "run.samples=8"]) == 0
+    for n in (1, 4):
+        assert (out / f"paper_fig{n}.png").stat().st_size > 10_000
+    results = json.loads((out / "results.json").read_text())
+    for pt in results["points"]:
+        assert pt["parameters"]["dimension"] == 3 and pt["scalars"]["max_overlap"] < 1e-9
+        assert np.all(np.isfinite(pt["series"]["msd_reduced"]))
+        assert "compensated, the gas-gas restitution" in json.dumps(results["plan"])
+
+
 def test_fig3_time_axis_is_in_mean_free_times():
     # at t -> 0, t* = a(1 - eps) gamma_e t, and t v0/l = nu t / <|c|>: check the slope of the map
     p = Parameters(3, 0.01, 0.5, 0.99)

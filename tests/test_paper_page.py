@@ -58,6 +58,14 @@ def test_small_page_has_every_figure(made):
             assert f"![Fig. {n} at 10⁵ trajectories, α = {alpha}](paper_fig{n}_many_tracers_alpha{alpha.replace('.', '')}.png)" in beyond
         assert f"α = {alpha}, measured ε = " in beyond
     assert "Not run yet" not in beyond
+    hard = text.split("## Figs. 1 and 4 checked by exact hard spheres", 1)[1].split("\n## ", 1)[0]
+    assert "![Figs. 1 and 4 checked by exact hard spheres](paper_fig1_fig4_hard_spheres.png)" in hard
+    assert "**Command:** `granbrown run fig1-edmd " in hard and "edmd.tracers=2" in hard
+    assert "(edmd, d = 3)" in hard and "compensated (edmd.compensate_tracer_cooling" in hard
+    for alpha in ("0.5", "0.99"):
+        assert f"α = {alpha}, measured ε = " in hard and f"α = {alpha}: X = " in hard
+    assert "Largest |deviation| over the whole grid" in hard
+    assert "| [1, 4 by hard spheres](#figs-1-and-4-checked-by-exact-hard-spheres) | fig1-edmd | edmd |" in text
     for name in re.findall(r"\]\((paper_fig[^)]+\.png)\)", text):
         assert (root / "docs" / name).is_file(), name
 

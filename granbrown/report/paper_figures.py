@@ -93,7 +93,7 @@ PAPER_FIGURES = {1: fig1, 2: fig2, 3: fig3, 4: fig4, 5: fig5, 6: fig6, 7: fig7, 
 #: built-in scenes → the paper figures their results make (fig7's run also makes Fig. 8)
 SCENE_FIGURES = {"fig1": (1,), "fig2": (2,), "fig3": (3,), "fig4": (4,), "fig5": (5,), "fig6": (6,),
                  "fig7": (7, 8), "fig8": (8,), "fig7-md": (7, 8), "fig8-md": (8,), "fig7-md-paper": (7, 8),
-                 "fig7-md-dense": (7, 8), "fig7-dsmc": (7, 8)}
+                 "fig7-md-dense": (7, 8), "fig7-dsmc": (7, 8), "fig1-edmd": (1, 4)}
 
 
 def paper_figures(results, out_dir):

@@ -17,6 +17,7 @@ import numpy as np
 
 from .. import theory
 from ..api import kept_results, run_scene
+from ..errors import GranbrownError
 from ..engines.gas_tracers import finite_gas_factor, tracer_gas_density
 from ..theory.finite_gas import equilibrium_share_factor
 from ..parameters import Parameters
@@ -139,16 +140,10 @@ def measure(point, runs, gas_replicas):
     paper = PAPER.replace(alpha=point.alpha)
     eps_m, eps_err = _epsilon_spread(folder, p, prod.scene["edmd"])
     pm = theory.at_epsilon(paper, pt.scalar("epsilon_measured")[0])
-    t = pt.series["t_star"]             # DSMC on the same t* grid (log spaced, as the edmd outputs)
-    dsmc = run_scene("fig7-dsmc", out=runs / f"many_tracers_dsmc_a{point.alpha:g}_{pm.mass_ratio:.6f}", resume=True,
-                     progress=False, report=False,
-                     overrides=[f"system.alpha={point.alpha}", f"system.mass_ratio={float(pm.mass_ratio)!r}",
-                                f"run.t_star_max={float(t[-1])!r}", f"run.t_star_min={float(t[0])!r}",
-                                f"run.samples={t.size}"]).points[0]
-    assert np.allclose(dsmc.series["t_star"], t, rtol=1e-9), "the DSMC grid must be the edmd one"
-    levels = {"FP Eq. (2.21)": theory.temperature_ratio(t, pm, 1.0),
-              "finite-Δ Maxwell": temperature_ratio_relaxation(t, pm, "maxwell", 1.0),
-              "finite-Δ Sonine": temperature_ratio_relaxation(t, pm, "sonine", 1.0)}
+    t = pt.series["t_star"]
+    dsmc = dsmc_on_grid("fig7-dsmc", runs / f"many_tracers_dsmc_a{point.alpha:g}_{pm.mass_ratio:.6f}", point.alpha,
+                        pm, t)
+    levels = theory_levels(t, pm)
     gas = prod.scene["edmd"]["gas_particles"]
     found, expected = _encounters(folder, theory.hydrodynamics.box_length(gas, PAPER.solid_fraction))
     return {"point": point, "gas": gas, "pt": pt, "pm": pm, "paper_eps": theory.epsilon(paper),
@@ -157,18 +152,46 @@ def measure(point, runs, gas_replicas):
             "encounters": (found, expected)}
 
 
+def dsmc_on_grid(scene, folder, alpha, pm, t, overrides=()):
+    """The DSMC point of `scene` at α and at an edmd run's measured ε (Δ moved by `theory.at_epsilon`:
+    pm), on that run's t* grid (log spaced, as edmd outputs), kept in `folder`: read back when it
+    holds that very run, else run (resuming an interrupted one)."""
+    over = [f"system.alpha={alpha}", f"system.mass_ratio={float(pm.mass_ratio)!r}", f"run.t_star_max={float(t[-1])!r}",
+            f"run.t_star_min={float(t[0])!r}", f"run.samples={t.size}", *overrides]
+    try:
+        kept = kept_results(scene, folder, over)
+    except GranbrownError:                  # a results.json cut short: resume (the chunks keep the work)
+        kept = None
+    dsmc = (kept if kept is not None else
+            run_scene(scene, out=folder, resume=True, progress=False, report=False, overrides=over)).points[0]
+    assert np.allclose(dsmc.series["t_star"], t, rtol=1e-9), "the DSMC grid must be the edmd one"
+    return dsmc
+
+
+def theory_levels(t, pm):
+    """T/T_g on the grid t from T(0) = T_g(0) by the three theory levels, at the measured ε (pm)."""
+    return {"FP Eq. (2.21)": theory.temperature_ratio(t, pm, 1.0),
+            "finite-Δ Maxwell": temperature_ratio_relaxation(t, pm, "maxwell", 1.0),
+            "finite-Δ Sonine": temperature_ratio_relaxation(t, pm, "sonine", 1.0)}
+
+
 def rows_of(m):
-    pt, dsmc, t = m["pt"], m["dsmc"], m["t"]
+    return comparison_rows(m["point"].alpha, m["t"], m["pt"], m["dsmc"], m["levels"], m["eq226"])
+
+
+def comparison_rows(alpha, t, pt, dsmc, levels, eq226):
+    """One row per output time of an edmd point, the DSMC on its grid and the theory levels (the
+    columns many_tracers.csv has, and the paper page's finite-gas tables read)."""
     T, dT = pt.series["temperature_ratio"], pt.series["temperature_ratio_stderr"]
     msd, dmsd = pt.series["msd_reduced"], pt.series["msd_reduced_stderr"]
-    return [{"alpha": m["point"].alpha, "t_star": float(t[k]), "edmd_T_over_Tg": float(T[k]),
+    return [{"alpha": alpha, "t_star": float(t[k]), "edmd_T_over_Tg": float(T[k]),
              "edmd_T_stderr": float(dT[k]), "dsmc_T_over_Tg": float(dsmc.series["temperature_ratio"][k]),
              "dsmc_T_stderr": float(dsmc.series["temperature_ratio_stderr"][k]),
              **{f"theory_{name.split()[0].replace('-', '_')}_{name.split()[-1]}": float(v[k])
-                for name, v in m["levels"].items()},
+                for name, v in levels.items()},
              "edmd_msd": float(msd[k]), "edmd_msd_stderr": float(dmsd[k]),
              "dsmc_msd": float(dsmc.series["msd_reduced"][k]), "dsmc_msd_stderr": float(dsmc.series["msd_reduced_stderr"][k]),
-             "msd_eq_2_26": float(m["eq226"][k])} for k in range(t.size)]
+             "msd_eq_2_26": float(eq226[k])} for k in range(t.size)]
 
 
 def figure(measured, path):

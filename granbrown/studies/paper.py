@@ -10,6 +10,8 @@ fig7's α = 0.9 point, read back from the run store (docs/run_store.md). Every s
 (`api.kept_results`) and an interrupted one resumed, so a second call simulates nothing. The
 figures are the package's own (granbrown/report/paper_figures.py); this module adds, under each,
 the command, the wall time its run recorded, the paper's statement and the agreement table.
+"Figs. 1 and 4 checked by exact hard spheres": the edmd scene fig1-edmd (3D, its tracers' cooling
+compensated) beside a DSMC at each point's measured ε and the theory, all of its finite gas.
 "Beyond the paper": Figs. 7 and 8 at 10⁵ trajectories from the many-tracers study's CSV.
 """
 from __future__ import annotations
@@ -31,8 +33,10 @@ from ..report.markdown import FINITE_GAS_QUANTITY, SERIES_THEORY, point_paramete
 from ..report.paper_figures import PAPER_FIGURES, time_in_mean_free_times
 from ..results import json_safe
 from ..theory import finite_gas
-from .common import command, prepare, write_page
-from .many_tracers import SCENE as MANY_TRACERS_SCENE, point_for
+from ..parameters import Parameters
+from ..theory.tracer_cooling import cooling_factor, tracer_cooling
+from .common import band, command, plt, prepare, write_page
+from .many_tracers import SCENE as MANY_TRACERS_SCENE, comparison_rows, dsmc_on_grid, point_for, theory_levels
 
 NAME = "paper"
 DEFAULT_RUNS = "runs/paper"
@@ -527,17 +531,25 @@ def beyond_section(out, fig7, fig8, small):
 def _beyond_table(cols, alpha, p):
     """The many-tracers run against the DSMC and the theory, each times the finite-gas theory of
     the run's gas (theory.md §5.6: the DSMC and the theory are of an unbounded gas)."""
-    t, run = cols["t_star"], point_for(alpha)
+    run = point_for(alpha)
     if run is None:                                 # a CSV row of an α the study no longer runs
         return [f"α = {alpha:g}: not a point of the many-tracers study (no tracers per gas to apply the "
                 "finite-gas theory with); its rows are left out."]
     gas = api.load_scene(MANY_TRACERS_SCENE).options["gas_particles"]
     share = finite_gas.momentum_share(p.mass_ratio, gas, run.tracers)
-    f_T = finite_gas.correction("temperature_t", p, share, run.tracers, t)
-    f_msd = finite_gas.correction("msd", p, share, run.tracers, t)
+    return finite_gas_table(cols, alpha, p, share, run.tracers, f"{gas} disks")
+
+
+def finite_gas_table(cols, alpha, p, share, tracers, gas):
+    """Lines of an edmd run's table (the columns of many_tracers.comparison_rows) against the DSMC and
+    the theory, each times the finite-gas theory of its gas (share s, `tracers` per gas) at the ε
+    the run measured (p); `gas` names it ("3025 disks")."""
+    t = cols["t_star"]
+    f_T = finite_gas.correction("temperature_t", p, share, tracers, t)
+    f_msd = finite_gas.correction("msd", p, share, tracers, t)
     # the Sonine curve's own level takes the Sonine level's factor, reached as the FP curve's is
-    fp_level = finite_gas.temperature_level(p, share, run.tracers, "fp") / theory.asymptotic_temperature_ratio(p)
-    f_son = f_T * finite_gas.correction("temperature", p, share, run.tracers) / fp_level
+    fp_level = finite_gas.temperature_level(p, share, tracers, "fp") / theory.asymptotic_temperature_ratio(p)
+    f_son = f_T * finite_gas.correction("temperature", p, share, tracers) / fp_level
     rows = []
     for i in _nearest(t, TABLE_TIMES):
         T, eT = cols["edmd_T_over_Tg"][i], cols["edmd_T_stderr"][i]
@@ -551,7 +563,7 @@ def _beyond_table(cols, alpha, p):
                      sig((m - md) / math.hypot(em, emd)), num(m_fp), sig((m - m_fp) / em)])
     header = ["t*", "T/T_g edmd", "DSMC", "edmd−DSMC (σ)", "FP Eq. (2.23)", "(σ)", "finite-Δ Sonine", "(σ)",
               "l*² edmd", "DSMC", "edmd−DSMC (σ)", "FP Eq. (2.26)", "(σ)"]
-    return [f"α = {alpha:g}, measured ε = {theory.epsilon(p):.5f}; {run.tracers} tracers in {gas} disks, "
+    return [f"α = {alpha:g}, measured ε = {theory.epsilon(p):.5f}; {tracers} tracers in {gas}, "
             f"s = {share:.4f}: the DSMC (at the same ε) and the theory times the finite-gas theory, which puts "
             f"×{f_T[-1]:.4f} on T/T_g and ×{f_msd[-1]:.4f} on l*² at t* = {t[-1]:.3g}:", ""] + _md_table(header, rows)
 
@@ -574,6 +586,164 @@ def _beyond_errors(cols, alpha, fig7, fig8, small):
         text += (f", against ±{100 * rt:.2g} % and ±{100 * rm:.2g} % at t* = {tt:.3g} from the {nt} runs of "
                  f"Figs. 7 and 8 above" + (" (--small: a few runs only)" if small else ""))
     return [text + "."]
+
+
+# --- Figs. 1 and 4 checked by exact hard spheres (issue 31 §3) ------------------------------------
+
+#: the edmd scene of the check, and the DSMC scene it is compared with at each point's α and measured
+#: ε, on the edmd grid (the Boltzmann limit: at equal diameters a finite φ only rescales time, which
+#: t* absorbs)
+HARD_SPHERES, HARD_SPHERES_DSMC = "fig1-edmd", "fig1"
+#: --small: two tracers per gas of SMALL's 250 spheres (the scene's 100 would outweigh that gas)
+SMALL_HARD_SPHERES = ("edmd.tracers=2",)
+HARD_SPHERES_PNG = "paper_fig1_fig4_hard_spheres.png"
+HARD_SPHERES_TITLE = "Figs. 1 and 4 checked by exact hard spheres"
+
+
+def hard_spheres_overrides(small):
+    return scene_overrides(HARD_SPHERES, small) + (SMALL_HARD_SPHERES if small else ())
+
+
+def hard_spheres_compared(res, runs, small):
+    """[(point, parameters at its measured ε, the columns of many_tracers.comparison_rows)]: each
+    point of the edmd run beside a DSMC at its α and measured ε, on its grid."""
+    out = []
+    dsmc_over = ('observe.quantities=["temperature_ratio", "msd"]', *scene_overrides(HARD_SPHERES_DSMC, small))
+    for pt in res.points:
+        p = Parameters(**pt.parameters)
+        pm_ = theory.at_epsilon(p, pt.scalar("epsilon_measured")[0])
+        t = np.asarray(pt.series["t_star"], dtype=float)
+        folder = run_folder(runs, f"{HARD_SPHERES}-dsmc", small) / f"alpha{p.alpha:g}_delta{pm_.mass_ratio:.6f}"
+        dsmc = dsmc_on_grid(HARD_SPHERES_DSMC, folder, p.alpha, pm_, t, dsmc_over)
+        rows = comparison_rows(p.alpha, t, pt, dsmc, theory_levels(t, pm_), theory.msd_reduced(t, pm_, 1.0))
+        cols = {k: np.array([r[k] for r in rows]) for k in rows[0] if k != "alpha"}
+        cols["dsmc_trajectories"] = np.full(t.size, float(dsmc.counters["trajectories"]))
+        out.append((pt, pm_, cols))
+    return out
+
+
+def hard_spheres_figure(compared, path, title):
+    """T/T_g and l*² against t*: edmd's points, the DSMC × the finite gas (band: its error) and FP ×
+    the finite gas, per α."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4))
+    for i, (pt, p, cols) in enumerate(compared):
+        color, alpha = f"C{i}", p.alpha
+        share, k = pt.theory["momentum_share"], pt.theory["tracers_per_gas"]
+        cols = {key: v[cols["t_star"] > 0] for key, v in cols.items()}            # log axes
+        t = cols["t_star"]
+        f = {"T": finite_gas.correction("temperature_t", p, share, k, t), "msd": finite_gas.correction("msd", p, share, k, t)}
+        for ax, key, ycol, ecol, fp in ((axes[0], "T", "edmd_T_over_Tg", "edmd_T_stderr", "theory_FP_(2.21)"),
+                                        (axes[1], "msd", "edmd_msd", "edmd_msd_stderr", "msd_eq_2_26")):
+            dcol, decol = ("dsmc_T_over_Tg", "dsmc_T_stderr") if key == "T" else ("dsmc_msd", "dsmc_msd_stderr")
+            band(ax, t, cols[dcol] * f[key], cols[decol] * f[key], color, f"α={alpha:g} DSMC × finite gas")
+            ax.plot(t, cols[fp] * f[key], ":", color="k" if i else "0.4", lw=1,
+                    label="FP × finite gas" if i == len(compared) - 1 else None)
+            ax.errorbar(t, cols[ycol], yerr=cols[ecol], fmt="os"[i % 2], ms=3, capsize=2, color=color,
+                        label=f"α={alpha:g} edmd (hard spheres)")
+    axes[0].set_ylabel(r"$T(t)/T_g(t)$")
+    axes[1].set_ylabel(r"$l^{*2}(t^*)$")
+    axes[1].set_yscale("log")
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_xlabel(r"$t^*$")
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _replica_hours(res):
+    """Core-hours the run's replicas took (their own wall times), or None."""
+    walls = [pt.counters.get("wall_s") for pt in res.points]
+    return None if any(w is None for w in walls) else sum(walls) / 3600
+
+
+def hard_spheres_section(out, runs, store, small):
+    """(Markdown lines, PNGs, summary row) of the check of Figs. 1 and 4 by 3D edmd."""
+    overrides, folder = hard_spheres_overrides(small), run_folder(runs, HARD_SPHERES, small)
+    res, _ = kept_or_run(HARD_SPHERES, folder, overrides, store, progress=not small)
+    compared = hard_spheres_compared(res, runs, small)
+    e = res.scene["edmd"]
+    phi = res.points[0].parameters["solid_fraction"]
+    title = (f"{HARD_SPHERES_TITLE}: d=3, Δ={res.points[0].parameters['mass_ratio']:g}, α_g="
+             f"{res.points[0].parameters['alpha_g']:g}, φ={phi:g}; {e['replicas']} gases of {e['gas_particles']} "
+             f"spheres, {e['tracers']} tracers each")
+    png = hard_spheres_figure(compared, Path(out) / HARD_SPHERES_PNG, title)
+    cost = res.data.get("cost") or {}
+    projected = cost.get("projected_wall_s")
+    rates = {(pr or {}).get("rate_source") for pr in cost.get("points") or []} - {None}
+    hours = _replica_hours(res)
+    alphas = ", ".join(f"{pt.parameters['alpha']:g}" for pt, _, _ in compared)
+    dsmc_n = "/".join(sorted({f"{int(c['dsmc_trajectories'][0]):,}".replace(",", " ") for _, _, c in compared}))
+    lines = [f"## {HARD_SPHERES_TITLE}", "", f"![{HARD_SPHERES_TITLE}]({png.name})", "",
+             f"- **Shown:** T(t)/T_g(t) (left, Fig. 1) and the reduced MSD l*²(t*) (right, Fig. 4) at the paper's "
+             f"α = {alphas} by exact event-driven hard "
+             f"spheres (edmd, d = 3): {e['replicas']} gases of {e['gas_particles']} spheres at φ = {phi:g} with "
+             f"{e['tracers']} tracers each ({_trajectories(res)}). Points: edmd; band: the DSMC of the "
+             f"Boltzmann–Lorentz equation (scene {HARD_SPHERES_DSMC}, {dsmc_n} trajectories a point, at the ε the "
+             "edmd run measured, on its grid) times the finite-gas theory of the edmd gas (docs/theory.md §5.6); "
+             "dotted: FP times the same.",
+             f"- **Command:** `{scene_command(HARD_SPHERES, folder, overrides, store, 'edmd')}`",
+             f"- **Wall time here:** {_wall_line(res)}"
+             + (f"; its replicas took {hours:.3g} core-hours" if hours is not None else "")
+             + (f"; `granbrown show` projected {wall(projected)} ({', '.join(sorted(rates))})" if projected else "")
+             + ".", ""]
+    finite = finite_gas_note(res.data, "the figure's band and dotted curves")
+    if finite:
+        lines += [finite, ""]
+    lines += [_cooling_note(res), ""]
+    worst, count = {}, 0
+    for pt, p, cols in compared:
+        lines += finite_gas_table(cols, p.alpha, p, pt.theory["momentum_share"], pt.theory["tracers_per_gas"],
+                                  f"{e['gas_particles']} spheres") + [""]
+        dev, n = _hard_sphere_deviations(cols, p, pt)
+        worst, count = {k: max(worst.get(k, 0.0), v) for k, v in dev.items()}, count + n
+    lines += [f"Largest |deviation| over the whole grid (every output time of every α, {count} comparisons a quantity): "
+              + ", ".join(f"{k} {v:.1f}σ" for k, v in worst.items())
+              + f"; the largest of {count} independent normal deviations is typically about "
+                f"{math.sqrt(2 * math.log(max(count, 2))):.1f}σ (neighbouring times share trajectories, so fewer are "
+                "independent).", ""]
+    notes = result_notes(res.data)
+    if notes:
+        lines += ["Notes from the run:", ""] + [f"- {n}" for n in notes] + [""]
+    row = [f"[1, 4 by hard spheres](#{_anchor(HARD_SPHERES_TITLE)})", HARD_SPHERES, "edmd", _trajectories(res),
+           wall(res.wall_time), ", ".join(f"{k}: {v:.1f}" for k, v in worst.items())]
+    return lines, [png], row
+
+
+def _cooling_note(res):
+    """What the tracers did to the gas's cooling, and the ε each point measured against its own."""
+    o, parts = res.scene["edmd"], []
+    for pt in res.points:
+        p = Parameters(**pt.parameters)
+        x, factor = tracer_cooling(p, o["gas_particles"], o["tracers"]), cooling_factor(p, o["gas_particles"], o["tracers"])
+        eps, err = pt.scalars.get("epsilon_fit"), pt.scalars.get("epsilon_fit_stderr")
+        used = pt.scalars.get("gas_restitution", p.alpha_g)
+        parts.append(f"α = {p.alpha:g}: X = {100 * x:.3g} % (uncompensated, the cooling ×{factor:.4f}), gas–gas "
+                     f"restitution {used:.9g}, measured ε = {pm(eps, err)} against the declared "
+                     f"{theory.epsilon(p):.4f}" + (f" ({100 * (eps / theory.epsilon(p) - 1):+.2f} %)" if eps else ""))
+    how = ("compensated (edmd.compensate_tracer_cooling: the gas's own collisions at the restitution that keeps "
+           "the declared cooling)" if o.get("compensate_tracer_cooling") else "not compensated")
+    return (f"- **The tracers' cooling of the gas** (docs/theory.md §5.7), {how}: " + "; ".join(parts) + ".")
+
+
+def _hard_sphere_deviations(cols, p, pt):
+    """Largest |edmd − DSMC × finite gas| in σ over the grid, for T/T_g and l*², and the number of
+    output times compared."""
+    share, k, t = pt.theory["momentum_share"], pt.theory["tracers_per_gas"], cols["t_star"]
+    f_T, f_m = finite_gas.correction("temperature_t", p, share, k, t), finite_gas.correction("msd", p, share, k, t)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dT = (cols["edmd_T_over_Tg"] - cols["dsmc_T_over_Tg"] * f_T) / np.hypot(cols["edmd_T_stderr"], cols["dsmc_T_stderr"] * f_T)
+        dm = (cols["edmd_msd"] - cols["dsmc_msd"] * f_m) / np.hypot(cols["edmd_msd_stderr"], cols["dsmc_msd_stderr"] * f_m)
+    return {"T/T_g edmd−DSMC": _largest(dT), "l*² edmd−DSMC": _largest(dm)}, int(np.isfinite(dm).sum())
+
+
+def _largest(dev):
+    """max |dev| over the finite entries (at t* = 0 both sides are exact: 0/0)."""
+    dev = np.abs(dev[np.isfinite(dev)])
+    return float(dev.max()) if dev.size else float("nan")
 
 
 # --- the page -------------------------------------------------------------------------------
@@ -627,9 +797,10 @@ def figure_section(fig, res, png, table, folder, overrides, store):
     return lines
 
 
-def finite_gas_note(data):
+def finite_gas_note(data, drawn="the figure's dash-dot curve"):
     """For an MD run: the finite gas its tables are compared at (theory.md §5.6), with the factors
-    that theory puts on the unbounded gas's levels; "" for a run without a finite gas."""
+    that theory puts on the unbounded gas's levels (`drawn`: where the figure shows it); "" for a
+    run without a finite gas."""
     parts = []
     for pt in data["points"]:
         share = pt["scalars"].get("momentum_share")
@@ -645,7 +816,7 @@ def finite_gas_note(data):
     bodies = "disks" if data["scene"]["system"].get("dimension", 2) == 2 else "spheres"
     return (f"- **Its finite gas:** {e['gas_particles']} {bodies} with {e['tracers']} tracer(s) each and total momentum "
             "zero. Every theory value in the table below is the theory of that finite gas at the ε the run measured "
-            "(docs/theory.md §5.6; the figure's dash-dot curve), which multiplies the unbounded gas's by: "
+            f"(docs/theory.md §5.6; {drawn}), which multiplies the unbounded gas's by: "
             + "; ".join(parts) + ".")
 
 
@@ -679,6 +850,10 @@ def run(args):
         table = make_table(fig, res.data)
         sections += figure_section(fig, res, png, table, folders[fig.scene], overs[fig.scene], store)
         summary.append(_summary_row(fig, res, table))
+    hard, more, row = hard_spheres_section(out, runs, store, small)
+    sections += hard
+    pngs += more
+    summary.append(row)
     beyond, more = beyond_section(out, results["fig7"], results["fig8"], small)
     pngs += more
     options = (["--small"] if small else []) + ([f"--runs {args.runs}"] if str(args.runs) != DEFAULT_RUNS else []) + \
@@ -696,8 +871,9 @@ def run(args):
              "axes, with the Fokker–Planck (FP) curves the paper draws (solid) and the finite-Δ levels beyond it "
              "(dashed: first-Sonine gas; docs/theory.md §5). Figs. 1–6 are DSMC of the Boltzmann–Lorentz equation "
              "(10⁵ trajectories, as the paper; the exact event-driven method of docs/theory.md §6, not the paper's "
-             "fixed step), Figs. 7–8 exact event-driven hard disks (edmd), the paper's own MD method. Error bars "
-             "are one standard error (hidden by the symbols where smaller). Wall times are those each run "
+             "fixed step), Figs. 7–8 exact event-driven hard disks (edmd), the paper's own MD method; Figs. 1 and 4 "
+             "are checked by exact hard spheres too (edmd in 3D, beside the DSMC and the theory of its finite gas). "
+             "Error bars are one standard error (hidden by the symbols where smaller). Wall times are those each run "
              "recorded, on this machine (2 cores).", "",
              "| Fig. | scene | engine | trajectories | wall time | largest deviation in its table (σ) |",
              "|---|---|---|---|---|---|"]
