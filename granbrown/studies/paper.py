@@ -709,7 +709,7 @@ def hard_spheres_section(out, runs, store, small):
     if notes:
         lines += ["Notes from the run:", ""] + [f"- {n}" for n in notes] + [""]
     row = [f"[1, 4 by hard spheres](#{_anchor(HARD_SPHERES_TITLE)})", HARD_SPHERES, "edmd", _trajectories(res),
-           wall(res.wall_time), ", ".join(f"{k}: {v:.1f}" for k, v in worst.items())]
+           wall(res.wall_time), ", ".join(f"{k}: {v:.1f}" for k, v in worst.items()) + " (whole grid)"]
     return lines, [png], row
 
 
@@ -741,7 +741,7 @@ def _hard_sphere_deviations(cols, p, pt):
 
 
 def _largest(dev):
-    """max |dev| over the finite entries (at t* = 0 both sides are exact: 0/0)."""
+    """max |dev| over the finite entries (none where a standard error is 0)."""
     dev = np.abs(dev[np.isfinite(dev)])
     return float(dev.max()) if dev.size else float("nan")
 
