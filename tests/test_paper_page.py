@@ -64,7 +64,7 @@ def test_small_page_has_every_figure(made):
     assert "(edmd, d = 3)" in hard and "compensated (edmd.compensate_tracer_cooling" in hard
     for alpha in ("0.5", "0.99"):
         assert f"α = {alpha}, measured ε = " in hard and f"α = {alpha}: X = " in hard
-    assert "Largest |deviation| over the whole grid" in hard
+    assert "Largest |deviation| over the whole grid" in hard and "Hynes–Kapral–Weinberg estimate at φ = 0.01" in hard
     assert "| [1, 4 by hard spheres](#figs-1-and-4-checked-by-exact-hard-spheres) | fig1-edmd | edmd |" in text
     for name in re.findall(r"\]\((paper_fig[^)]+\.png)\)", text):
         assert (root / "docs" / name).is_file(), name

@@ -312,3 +312,25 @@ def test_at_epsilon_of_an_elastic_gas_finds_the_gas_restitution_that_cools_it():
     assert theory.at_epsilon(p, 0.0) == p
     with pytest.raises(DomainError, match="no gas restitution"):
         theory.at_epsilon(p, 1e6)
+
+
+def test_the_3d_backflow_estimate_is_the_enskog_over_the_slip_stokes_friction():
+    """ξ_E/ξ_h = (8/3)(2πμ)^½ n σ₁₂² χ / (4π η σ₁₂) written out at φ = 0.01; linear in φ as φ → 0
+    (≈ 5.8 φ for a heavy tracer), and refused in 2D, where the excess is measured instead."""
+    import math
+
+    from granbrown.theory.hcs import enskog_chi
+    from granbrown.theory.hydrodynamics import backflow_mobility_excess_3d, sphere_viscosity
+    p = Parameters(dimension=3, mass_ratio=0.01, alpha=0.5, alpha_g=0.99)
+    chi, n = enskog_chi(0.01, 3), 6 * 0.01 / math.pi
+    eta = 1.016 * 5 / 16 / math.sqrt(math.pi) * (1 / chi + 0.04 * 0.8 + 0.761 * chi * 0.04**2)
+    assert sphere_viscosity(0.01) == pytest.approx(eta, rel=1e-12)
+    expected = 8 / 3 * math.sqrt(2 * math.pi / 1.01) * n * chi / (4 * math.pi * eta)
+    assert backflow_mobility_excess_3d(p, 0.01) == pytest.approx(expected, rel=1e-12)
+    assert backflow_mobility_excess_3d(p, 1e-6) / 1e-6 == pytest.approx(8 / 3 * math.sqrt(2 * math.pi / 1.01) * 6
+                                                                          / math.pi / (4 * math.pi * 1.016 * 5 / 16
+                                                                                       / math.sqrt(math.pi)), rel=1e-4)
+    wide = p.replace(size_ratio=3.0)                 # σ₁₂ = 2: the friction ∝ σ₁₂², the Stokes drag ∝ σ₁₂
+    assert backflow_mobility_excess_3d(wide, 0.01) == pytest.approx(2 * expected, rel=1e-12)
+    with pytest.raises(ParameterError, match="dimension"):
+        backflow_mobility_excess_3d(p.replace(dimension=2), 0.01)

@@ -34,6 +34,7 @@ from ..report.paper_figures import PAPER_FIGURES, time_in_mean_free_times
 from ..results import json_safe
 from ..theory import finite_gas
 from ..parameters import Parameters
+from ..theory.hydrodynamics import backflow_mobility_excess_3d
 from ..theory.tracer_cooling import cooling_factor, tracer_cooling
 from .common import band, command, plt, prepare, write_page
 from .many_tracers import SCENE as MANY_TRACERS_SCENE, comparison_rows, dsmc_on_grid, point_for, theory_levels
@@ -700,6 +701,7 @@ def hard_spheres_section(out, runs, store, small):
                                   f"{e['gas_particles']} spheres") + [""]
         dev, n = _hard_sphere_deviations(cols, p, pt)
         worst, count = {k: max(worst.get(k, 0.0), v) for k, v in dev.items()}, count + n
+    lines += [_beyond_boltzmann_note(compared, phi), ""]
     lines += [f"Largest |deviation| over the whole grid (every output time of every α, {count} comparisons a quantity): "
               + ", ".join(f"{k} {v:.1f}σ" for k, v in worst.items())
               + f"; the largest of {count} independent normal deviations is typically about "
@@ -711,6 +713,36 @@ def hard_spheres_section(out, runs, store, small):
     row = [f"[1, 4 by hard spheres](#{_anchor(HARD_SPHERES_TITLE)})", HARD_SPHERES, "edmd", _trajectories(res),
            wall(res.wall_time), ", ".join(f"{k}: {v:.1f}" for k, v in worst.items()) + " (whole grid)"]
     return lines, [png], row
+
+
+def _late_excess(cols, p, pt, key):
+    """(edmd/(DSMC × finite gas) − 1, its error) at the last output time, for "T" or "msd"."""
+    share, k, t = pt.theory["momentum_share"], pt.theory["tracers_per_gas"], cols["t_star"][-1:]
+    if key == "T":
+        y, e, ref, eref = "edmd_T_over_Tg", "edmd_T_stderr", "dsmc_T_over_Tg", "dsmc_T_stderr"
+        f = finite_gas.correction("temperature_t", p, share, k, t)[0]
+    else:
+        y, e, ref, eref = "edmd_msd", "edmd_msd_stderr", "dsmc_msd", "dsmc_msd_stderr"
+        f = finite_gas.correction("msd", p, share, k, t)[0]
+    ratio = cols[y][-1] / (cols[ref][-1] * f)
+    return ratio - 1.0, ratio * math.hypot(cols[e][-1] / cols[y][-1], cols[eref][-1] / cols[ref][-1])
+
+
+def _beyond_boltzmann_note(compared, phi):
+    """The late-time excess over the DSMC, beside the 3D backflow estimate of the mobility's."""
+    excess = backflow_mobility_excess_3d(compared[0][1], phi)
+    parts = []
+    for pt, p, cols in compared:
+        (m, dm), (T, dT) = _late_excess(cols, p, pt, "msd"), _late_excess(cols, p, pt, "T")
+        parts.append(f"α = {p.alpha:g}: l*² {100 * m:+.1f} ± {100 * dm:.1f} %, T/T_g {100 * T:+.1f} ± {100 * dT:.1f} %")
+    t = compared[0][2]["t_star"][-1]
+    return (f"- **Beyond Boltzmann–Lorentz** (docs/theory.md §8): at t* = {t:.3g}, edmd over the DSMC × finite gas: "
+            + "; ".join(parts) + f". A heavy tracer drags the gas around it, and that flow adds to its mobility: "
+            f"the Hynes–Kapral–Weinberg estimate at φ = {phi:g}, ξ_E/(4πησ₁₂), is +{100 * excess:.1f} % on D, which "
+            "neither the Boltzmann–Lorentz equation (the DSMC) nor Enskog contains. The rule that a larger mobility "
+            "raises ε, and with it T∞/T_g, would add " + ", ".join(
+                f"{100 * ((1 - e) / (1 - e * (1 + excess)) - 1):+.1f} %" for e in (theory.epsilon(p) for _, p, _ in compared))
+            + " to T/T_g here.")
 
 
 def _cooling_note(res):

@@ -1,11 +1,14 @@
-"""Hydrodynamic estimates beyond Boltzmann–Lorentz for a finite 2D box (docs/theory.md §8).
+"""Hydrodynamic estimates beyond Boltzmann–Lorentz for a finite box (docs/theory.md §8).
 
-Dilute 2D hard disks, units m_g = σ_g = T_g = 1: the shear viscosity, the HCS shear-instability
-length, and the measured excess of a heavy tracer's mobility over Enskog's.
+Units m_g = σ_g = T_g = 1. Dilute 2D hard disks: the shear viscosity, the HCS shear-instability
+length, and the measured excess of a heavy tracer's mobility over Enskog's; 3D hard spheres: the
+Hynes–Kapral–Weinberg estimate of that excess.
 """
 import math
 
+from ..errors import ParameterError
 from . import fokker_planck as fp
+from .hcs import enskog_chi
 
 #: shear viscosity of the dilute 2D hard-disk gas, η = √(m_g T_g/π)/(2σ_g), at m_g = σ_g = T_g = 1
 DILUTE_VISCOSITY = math.sqrt(1.0 / math.pi) / 2.0
@@ -53,3 +56,28 @@ def backflow_estimate(p, solid_fraction):
     eps_eff = eps * (1 + ratio)
     shift = (1 - eps) / (1 - eps_eff) - 1 if eps_eff < 1 else math.inf
     return ratio, shift
+
+
+#: the hard-sphere gas's shear viscosity: η₀ = 1.016 (5/16)(m_g T_g/π)^½/σ_g² (Chapman–Enskog, the
+#: Sonine correction 1.016 included), times Enskog's factor 1/χ + 0.8 bn + 0.761 χ (bn)², bn = 4φ
+SPHERE_VISCOSITY = 1.016 * 5.0 / 16.0 * math.sqrt(1.0 / math.pi)
+
+
+def sphere_viscosity(solid_fraction):
+    """Enskog's shear viscosity of hard spheres at solid fraction φ (m_g = σ_g = T_g = 1)."""
+    chi, bn = enskog_chi(solid_fraction, 3), 4.0 * solid_fraction
+    return SPHERE_VISCOSITY * (1.0 / chi + 0.8 * bn + 0.761 * chi * bn**2)
+
+
+def backflow_mobility_excess_3d(p, solid_fraction):
+    """ξ_E/ξ_h: a heavy 3D tracer's mobility beyond Enskog's, 1/ξ = 1/ξ_E + 1/ξ_h
+    (Hynes–Kapral–Weinberg), with the Enskog friction ξ_E = (8/3)(2πμT_g)^½ n σ₁₂² χ and the slip
+    Stokes friction ξ_h = 4πη σ₁₂ of the gas flow the tracer drags along (in 3D it converges: no
+    box size). The tracer's contact value is taken as the gas's χ (exact at equal diameters)."""
+    if p.dimension != 3:
+        raise ParameterError("dimension", "3 (in 2D the excess is measured: backflow_estimate)", p.dimension)
+    mu = 1.0 / (1.0 + p.mass_ratio)                   # m_g M/(m_g + M) with M = m_g/Δ
+    sigma = (1.0 + p.size_ratio) / 2.0
+    chi, n = enskog_chi(solid_fraction, 3), number_density(solid_fraction, 3)
+    enskog = 8.0 / 3.0 * math.sqrt(2.0 * math.pi * mu) * n * sigma**2 * chi
+    return enskog / (4.0 * math.pi * sphere_viscosity(solid_fraction) * sigma)
