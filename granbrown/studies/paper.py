@@ -623,27 +623,34 @@ def hard_spheres_compared(res, runs, small):
     return out
 
 
-def hard_spheres_figure(compared, path, title):
-    """T/T_g and l*² against t*: edmd's points, the DSMC × the finite gas (band: its error) and FP ×
-    the finite gas, per α."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4))
+def hard_spheres_figure(compared, path, title, excess=None):
+    """T/T_g and l*² against t* (the paper's Figs. 1 and 4), and l*² over FP × the finite gas, where
+    a few per cent show: edmd's points, the DSMC × the finite gas (band: its error), FP × the
+    finite gas (dotted), per α; dashed, 1 + `excess`: the D of the backflow estimate (t* → ∞)."""
+    fig, axes = plt.subplots(1, 3, figsize=(15.5, 4.6))
     for i, (pt, p, cols) in enumerate(compared):
         color, alpha = f"C{i}", p.alpha
         share, k = pt.theory["momentum_share"], pt.theory["tracers_per_gas"]
         cols = {key: v[cols["t_star"] > 0] for key, v in cols.items()}            # log axes
         t = cols["t_star"]
-        f = {"T": finite_gas.correction("temperature_t", p, share, k, t), "msd": finite_gas.correction("msd", p, share, k, t)}
-        for ax, key, ycol, ecol, fp in ((axes[0], "T", "edmd_T_over_Tg", "edmd_T_stderr", "theory_FP_(2.21)"),
-                                        (axes[1], "msd", "edmd_msd", "edmd_msd_stderr", "msd_eq_2_26")):
-            dcol, decol = ("dsmc_T_over_Tg", "dsmc_T_stderr") if key == "T" else ("dsmc_msd", "dsmc_msd_stderr")
-            band(ax, t, cols[dcol] * f[key], cols[decol] * f[key], color, f"α={alpha:g} DSMC × finite gas")
-            ax.plot(t, cols[fp] * f[key], ":", color="k" if i else "0.4", lw=1,
-                    label="FP × finite gas" if i == len(compared) - 1 else None)
-            ax.errorbar(t, cols[ycol], yerr=cols[ecol], fmt="os"[i % 2], ms=3, capsize=2, color=color,
-                        label=f"α={alpha:g} edmd (hard spheres)")
-    axes[0].set_ylabel(r"$T(t)/T_g(t)$")
-    axes[1].set_ylabel(r"$l^{*2}(t^*)$")
+        f_T, f_m = finite_gas.correction("temperature_t", p, share, k, t), finite_gas.correction("msd", p, share, k, t)
+        fp_m = cols["msd_eq_2_26"] * f_m
+        panels = ((axes[0], cols["edmd_T_over_Tg"], cols["edmd_T_stderr"], cols["dsmc_T_over_Tg"] * f_T,
+                   cols["dsmc_T_stderr"] * f_T, cols["theory_FP_(2.21)"] * f_T),
+                  (axes[1], cols["edmd_msd"], cols["edmd_msd_stderr"], cols["dsmc_msd"] * f_m,
+                   cols["dsmc_msd_stderr"] * f_m, fp_m),
+                  (axes[2], cols["edmd_msd"] / fp_m, cols["edmd_msd_stderr"] / fp_m, cols["dsmc_msd"] * f_m / fp_m,
+                   cols["dsmc_msd_stderr"] * f_m / fp_m, np.ones_like(t)))
+        for ax, y, e, ref, eref, fp in panels:
+            band(ax, t, ref, eref, color, f"α={alpha:g} DSMC × finite gas")
+            ax.plot(t, fp, ":", color="k" if i else "0.4", lw=1, label="FP × finite gas" if i == len(compared) - 1 else None)
+            ax.errorbar(t, y, yerr=e, fmt="os"[i % 2], ms=3, capsize=2, color=color, label=f"α={alpha:g} edmd (hard spheres)")
+    if excess is not None:
+        axes[2].axhline(1 + excess, color="0.3", ls="--", lw=1, label=f"backflow estimate of D: +{100 * excess:.1f} % (t* → ∞)")
+    axes[0].set_ylabel(r"$T(t)/T_g(t)$ (Fig. 1)")
+    axes[1].set_ylabel(r"$l^{*2}(t^*)$ (Fig. 4)")
     axes[1].set_yscale("log")
+    axes[2].set_ylabel(r"$l^{*2}$ over FP Eq. (2.26) × finite gas")
     for ax in axes:
         ax.set_xscale("log")
         ax.set_xlabel(r"$t^*$")
@@ -671,7 +678,8 @@ def hard_spheres_section(out, runs, store, small):
     title = (f"{HARD_SPHERES_TITLE}: d=3, Δ={res.points[0].parameters['mass_ratio']:g}, α_g="
              f"{res.points[0].parameters['alpha_g']:g}, φ={phi:g}; {e['replicas']} gases of {e['gas_particles']} "
              f"spheres, {e['tracers']} tracers each")
-    png = hard_spheres_figure(compared, Path(out) / HARD_SPHERES_PNG, title)
+    png = hard_spheres_figure(compared, Path(out) / HARD_SPHERES_PNG, title,
+                              backflow_mobility_excess_3d(compared[0][1], phi))
     cost = res.data.get("cost") or {}
     projected = cost.get("projected_wall_s")
     rates = {(pr or {}).get("rate_source") for pr in cost.get("points") or []} - {None}
@@ -679,7 +687,8 @@ def hard_spheres_section(out, runs, store, small):
     alphas = ", ".join(f"{pt.parameters['alpha']:g}" for pt, _, _ in compared)
     dsmc_n = "/".join(sorted({f"{int(c['dsmc_trajectories'][0]):,}".replace(",", " ") for _, _, c in compared}))
     lines = [f"## {HARD_SPHERES_TITLE}", "", f"![{HARD_SPHERES_TITLE}]({png.name})", "",
-             f"- **Shown:** T(t)/T_g(t) (left, Fig. 1) and the reduced MSD l*²(t*) (right, Fig. 4) at the paper's "
+             f"- **Shown:** T(t)/T_g(t) (left, Fig. 1), the reduced MSD l*²(t*) (middle, Fig. 4) and l*² over "
+             "FP × the finite gas (right, where a few per cent show) at the paper's "
              f"α = {alphas} by exact event-driven hard "
              f"spheres (edmd, d = 3): {e['replicas']} gases of {e['gas_particles']} spheres at φ = {phi:g} with "
              f"{e['tracers']} tracers each ({_trajectories(res)}). Points: edmd; band: the DSMC of the "
