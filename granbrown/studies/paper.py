@@ -597,12 +597,15 @@ def _beyond_errors(cols, alpha, fig7, fig8, small):
 HARD_SPHERES, HARD_SPHERES_DSMC = "fig1-edmd", "fig1"
 #: --small: two tracers per gas of SMALL's 250 spheres (the scene's 100 would outweigh that gas)
 SMALL_HARD_SPHERES = ("edmd.tracers=2",)
+#: at the paper's size: 40 of the scene's 100 gases (4 000 trajectories a point, about an hour on two
+#: cores here; the scene's 10⁴ project 2.5 h), the page's command says so
+PAPER_HARD_SPHERES = ("edmd.replicas=40",)
 HARD_SPHERES_PNG = "paper_fig1_fig4_hard_spheres.png"
 HARD_SPHERES_TITLE = "Figs. 1 and 4 checked by exact hard spheres"
 
 
 def hard_spheres_overrides(small):
-    return scene_overrides(HARD_SPHERES, small) + (SMALL_HARD_SPHERES if small else ())
+    return scene_overrides(HARD_SPHERES, small) + (SMALL_HARD_SPHERES if small else PAPER_HARD_SPHERES)
 
 
 def hard_spheres_compared(res, runs, small):
