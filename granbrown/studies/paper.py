@@ -597,8 +597,8 @@ def _beyond_errors(cols, alpha, fig7, fig8, small):
 HARD_SPHERES, HARD_SPHERES_DSMC = "fig1-edmd", "fig1"
 #: --small: two tracers per gas of SMALL's 250 spheres (the scene's 100 would outweigh that gas)
 SMALL_HARD_SPHERES = ("edmd.tracers=2",)
-#: at the paper's size: 30 of the scene's 100 gases (3 000 trajectories a point; 48 min on two cores
-#: here, where the scene's 100 gases would take about 2.7 h), the page's command says so
+#: at the paper's size: 30 of the scene's 100 gases (3 000 trajectories a point; 48 and 66 min on two
+#: cores here in two sessions, so the scene's 100 gases 2.7–3.7 h), the page's command says so
 PAPER_HARD_SPHERES = ("edmd.replicas=30",)
 HARD_SPHERES_PNG = "paper_fig1_fig4_hard_spheres.png"
 HARD_SPHERES_TITLE = "Figs. 1 and 4 checked by exact hard spheres"
