@@ -34,7 +34,7 @@ from ..report.paper_figures import PAPER_FIGURES, time_in_mean_free_times
 from ..results import json_safe
 from ..theory import finite_gas
 from ..parameters import Parameters
-from ..theory.hydrodynamics import backflow_mobility_excess_3d
+from ..theory.hydrodynamics import backflow_mobility_excess_3d, temperature_shift
 from ..theory.tracer_cooling import cooling_factor, tracer_cooling
 from .common import band, command, plt, prepare, write_page
 from .many_tracers import SCENE as MANY_TRACERS_SCENE, comparison_rows, dsmc_on_grid, point_for, theory_levels
@@ -610,7 +610,8 @@ def hard_spheres_overrides(small):
 
 def hard_spheres_compared(res, runs, small):
     """[(point, parameters at its measured ε, the columns of many_tracers.comparison_rows)]: each
-    point of the edmd run beside a DSMC at its α and measured ε, on its grid."""
+    point of the edmd run beside a DSMC at its α and measured ε, on its grid; the columns also hold
+    the finite-gas factors of T/T_g and l*² on that grid ("finite_T", "finite_msd")."""
     out = []
     dsmc_over = ('observe.quantities=["temperature_ratio", "msd"]', *scene_overrides(HARD_SPHERES_DSMC, small))
     for pt in res.points:
@@ -622,6 +623,9 @@ def hard_spheres_compared(res, runs, small):
         rows = comparison_rows(p.alpha, t, pt, dsmc, theory_levels(t, pm_), theory.msd_reduced(t, pm_, 1.0))
         cols = {k: np.array([r[k] for r in rows]) for k in rows[0] if k != "alpha"}
         cols["dsmc_trajectories"] = np.full(t.size, float(dsmc.counters["trajectories"]))
+        share, k = pt.theory["momentum_share"], pt.theory["tracers_per_gas"]
+        cols["finite_T"] = finite_gas.correction("temperature_t", pm_, share, k, t)
+        cols["finite_msd"] = finite_gas.correction("msd", pm_, share, k, t)
         out.append((pt, pm_, cols))
     return out
 
@@ -633,10 +637,8 @@ def hard_spheres_figure(compared, path, title, excess=None):
     fig, axes = plt.subplots(1, 3, figsize=(15.5, 4.6))
     for i, (pt, p, cols) in enumerate(compared):
         color, alpha = f"C{i}", p.alpha
-        share, k = pt.theory["momentum_share"], pt.theory["tracers_per_gas"]
         cols = {key: v[cols["t_star"] > 0] for key, v in cols.items()}            # log axes
-        t = cols["t_star"]
-        f_T, f_m = finite_gas.correction("temperature_t", p, share, k, t), finite_gas.correction("msd", p, share, k, t)
+        t, f_T, f_m = cols["t_star"], cols["finite_T"], cols["finite_msd"]
         fp_m = cols["msd_eq_2_26"] * f_m
         panels = ((axes[0], cols["edmd_T_over_Tg"], cols["edmd_T_stderr"], cols["dsmc_T_over_Tg"] * f_T,
                    cols["dsmc_T_stderr"] * f_T, cols["theory_FP_(2.21)"] * f_T),
@@ -681,8 +683,8 @@ def hard_spheres_section(out, runs, store, small):
     title = (f"{HARD_SPHERES_TITLE}: d=3, Δ={res.points[0].parameters['mass_ratio']:g}, α_g="
              f"{res.points[0].parameters['alpha_g']:g}, φ={phi:g}; {e['replicas']} gases of {e['gas_particles']} "
              f"spheres, {e['tracers']} tracers each")
-    png = hard_spheres_figure(compared, Path(out) / HARD_SPHERES_PNG, title,
-                              backflow_mobility_excess_3d(compared[0][1], phi))
+    excess = backflow_mobility_excess_3d(compared[0][1], phi)
+    png = hard_spheres_figure(compared, Path(out) / HARD_SPHERES_PNG, title, excess)
     cost = res.data.get("cost") or {}
     projected = cost.get("projected_wall_s")
     rates = {(pr or {}).get("rate_source") for pr in cost.get("points") or []} - {None}
@@ -711,9 +713,9 @@ def hard_spheres_section(out, runs, store, small):
     for pt, p, cols in compared:
         lines += finite_gas_table(cols, p.alpha, p, pt.theory["momentum_share"], pt.theory["tracers_per_gas"],
                                   f"{e['gas_particles']} spheres") + [""]
-        dev, n = _hard_sphere_deviations(cols, p, pt)
+        dev, n = _hard_sphere_deviations(cols)
         worst, count = {k: max(worst.get(k, 0.0), v) for k, v in dev.items()}, count + n
-    lines += [_beyond_boltzmann_note(compared, phi), ""]
+    lines += [_beyond_boltzmann_note(compared, phi, excess), ""]
     lines += [f"Largest |deviation| over the whole grid (every output time of every α, {count} comparisons a quantity): "
               + ", ".join(f"{k} {v:.1f}σ" for k, v in worst.items())
               + f"; the largest of {count} independent normal deviations is typically about "
@@ -727,34 +729,32 @@ def hard_spheres_section(out, runs, store, small):
     return lines, [png], row
 
 
-def _late_excess(cols, p, pt, key):
+#: the columns of T/T_g and l*² that edmd and the DSMC are compared in: (edmd, its error, DSMC, its
+#: error, the finite-gas factor)
+_COMPARED = {"T": ("edmd_T_over_Tg", "edmd_T_stderr", "dsmc_T_over_Tg", "dsmc_T_stderr", "finite_T"),
+             "msd": ("edmd_msd", "edmd_msd_stderr", "dsmc_msd", "dsmc_msd_stderr", "finite_msd")}
+
+
+def _late_excess(cols, key):
     """(edmd/(DSMC × finite gas) − 1, its error) at the last output time, for "T" or "msd"."""
-    share, k, t = pt.theory["momentum_share"], pt.theory["tracers_per_gas"], cols["t_star"][-1:]
-    if key == "T":
-        y, e, ref, eref = "edmd_T_over_Tg", "edmd_T_stderr", "dsmc_T_over_Tg", "dsmc_T_stderr"
-        f = finite_gas.correction("temperature_t", p, share, k, t)[0]
-    else:
-        y, e, ref, eref = "edmd_msd", "edmd_msd_stderr", "dsmc_msd", "dsmc_msd_stderr"
-        f = finite_gas.correction("msd", p, share, k, t)[0]
-    ratio = cols[y][-1] / (cols[ref][-1] * f)
+    y, e, ref, eref, f = _COMPARED[key]
+    ratio = cols[y][-1] / (cols[ref][-1] * cols[f][-1])
     return ratio - 1.0, ratio * math.hypot(cols[e][-1] / cols[y][-1], cols[eref][-1] / cols[ref][-1])
 
 
-def _beyond_boltzmann_note(compared, phi):
-    """The late-time excess over the DSMC, beside the 3D backflow estimate of the mobility's."""
-    excess = backflow_mobility_excess_3d(compared[0][1], phi)
+def _beyond_boltzmann_note(compared, phi, excess):
+    """The late-time excess over the DSMC, beside the 3D backflow estimate `excess` of the mobility's."""
     parts = []
-    for pt, p, cols in compared:
-        (m, dm), (T, dT) = _late_excess(cols, p, pt, "msd"), _late_excess(cols, p, pt, "T")
+    for _, p, cols in compared:
+        (m, dm), (T, dT) = _late_excess(cols, "msd"), _late_excess(cols, "T")
         parts.append(f"α = {p.alpha:g}: l*² {100 * m:+.1f} ± {100 * dm:.1f} %, T/T_g {100 * T:+.1f} ± {100 * dT:.1f} %")
     t = compared[0][2]["t_star"][-1]
     return (f"- **Beyond Boltzmann–Lorentz** (docs/theory.md §8): at t* = {t:.3g}, edmd over the DSMC × finite gas: "
             + "; ".join(parts) + f". A heavy tracer drags the gas around it, and that flow adds to its mobility: "
             f"the Hynes–Kapral–Weinberg estimate at φ = {phi:g}, ξ_E/(4πησ₁₂), is +{100 * excess:.1f} % on D, which "
             "neither the Boltzmann–Lorentz equation (the DSMC) nor Enskog contains. The rule that a larger mobility "
-            "raises ε, and with it T∞/T_g, would add " + ", ".join(
-                f"{100 * ((1 - e) / (1 - e * (1 + excess)) - 1):+.1f} %" for e in (theory.epsilon(p) for _, p, _ in compared))
-            + " to T/T_g here.")
+            "raises ε, and with it T∞/T_g, would add "
+            + ", ".join(f"{100 * temperature_shift(p, excess):+.1f} %" for _, p, _ in compared) + " to T/T_g here.")
 
 
 def _cooling_note(res):
@@ -773,15 +773,16 @@ def _cooling_note(res):
     return (f"- **The tracers' cooling of the gas** (docs/theory.md §5.7), {how}: " + "; ".join(parts) + ".")
 
 
-def _hard_sphere_deviations(cols, p, pt):
+def _hard_sphere_deviations(cols):
     """Largest |edmd − DSMC × finite gas| in σ over the grid, for T/T_g and l*², and the number of
     output times compared."""
-    share, k, t = pt.theory["momentum_share"], pt.theory["tracers_per_gas"], cols["t_star"]
-    f_T, f_m = finite_gas.correction("temperature_t", p, share, k, t), finite_gas.correction("msd", p, share, k, t)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        dT = (cols["edmd_T_over_Tg"] - cols["dsmc_T_over_Tg"] * f_T) / np.hypot(cols["edmd_T_stderr"], cols["dsmc_T_stderr"] * f_T)
-        dm = (cols["edmd_msd"] - cols["dsmc_msd"] * f_m) / np.hypot(cols["edmd_msd_stderr"], cols["dsmc_msd_stderr"] * f_m)
-    return {"T/T_g edmd−DSMC": _largest(dT), "l*² edmd−DSMC": _largest(dm)}, int(np.isfinite(dm).sum())
+    dev = {}
+    for key in _COMPARED:
+        y, e, ref, eref, f = (cols[c] for c in _COMPARED[key])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            dev[key] = (y - ref * f) / np.hypot(e, eref * f)
+    return ({"T/T_g edmd−DSMC": _largest(dev["T"]), "l*² edmd−DSMC": _largest(dev["msd"])},
+            int(np.isfinite(dev["msd"]).sum()))
 
 
 def _largest(dev):

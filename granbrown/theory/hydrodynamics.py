@@ -52,10 +52,15 @@ def backflow_estimate(p, solid_fraction):
     T∞/T_g shift (1 − ε)/(1 − ε(1 + excess)) − 1, which the measured T∞ relative to the local
     flow follows at α_g = 0.99. Returns (mobility excess, predicted relative shift of T∞/T_g)."""
     ratio = MOBILITY_EXCESS_SLOPE * solid_fraction
+    return ratio, temperature_shift(p, ratio)
+
+
+def temperature_shift(p, mobility_excess):
+    """The relative shift of T∞/T_g when the tracer's mobility exceeds Enskog's by `mobility_excess`:
+    ε rises to ε(1 + excess), so (1 − ε)/(1 − ε(1 + excess)) − 1 (∞ once that ε reaches 1)."""
     eps = fp.epsilon(p)
-    eps_eff = eps * (1 + ratio)
-    shift = (1 - eps) / (1 - eps_eff) - 1 if eps_eff < 1 else math.inf
-    return ratio, shift
+    eps_eff = eps * (1 + mobility_excess)
+    return (1 - eps) / (1 - eps_eff) - 1 if eps_eff < 1 else math.inf
 
 
 #: the hard-sphere gas's shear viscosity: η₀ = 1.016 (5/16)(m_g T_g/π)^½/σ_g² (Chapman–Enskog, the
@@ -77,7 +82,7 @@ def backflow_mobility_excess_3d(p, solid_fraction):
     if p.dimension != 3:
         raise ParameterError("dimension", "3 (in 2D the excess is measured: backflow_estimate)", p.dimension)
     mu = 1.0 / (1.0 + p.mass_ratio)                   # m_g M/(m_g + M) with M = m_g/Δ
-    sigma = (1.0 + p.size_ratio) / 2.0
-    chi, n = enskog_chi(solid_fraction, 3), number_density(solid_fraction, 3)
-    enskog = 8.0 / 3.0 * math.sqrt(2.0 * math.pi * mu) * n * sigma**2 * chi
-    return enskog / (4.0 * math.pi * sphere_viscosity(solid_fraction) * sigma)
+    at_phi = p.replace(solid_fraction=solid_fraction)
+    # M γ_e of Eq. (2.9) is ξ_E at μ = m_g; the finite mass puts √μ on it
+    enskog = math.sqrt(mu) / p.mass_ratio * float(fp.friction_coefficient(at_phi, number_density(solid_fraction, 3), 1.0))
+    return enskog / (4.0 * math.pi * sphere_viscosity(solid_fraction) * p.contact_distance)
